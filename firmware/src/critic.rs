@@ -143,9 +143,22 @@ impl Reinforcement {
         [self.touch, self.range, self.light]
     }
 
-    /// The one signal for single-signal learners (see the module docs).
-    pub fn merged(&self, merge: SignalMerge) -> Signal {
+    /// The policy fig. 13's selector consults after verdict `r`: touch if touch
+    /// punished, else range if range punished, else light (also with no verdict).
+    pub fn selected(r: Option<&Reinforcement>) -> SensorType {
+        match r {
+            Some(r) if r.touch.is_punish() => SensorType::Touch,
+            Some(r) if r.range.is_punish() => SensorType::Range,
+            _ => SensorType::Light,
+        }
+    }
+
+    /// The one signal for single-signal learners (see the module docs). `judge` is
+    /// the policy [`SignalMerge::Selector`] reads (the selection after the previous
+    /// tick's verdict, [`Reinforcement::selected`]); the other merges ignore it.
+    pub fn merged(&self, merge: SignalMerge, judge: SensorType) -> Signal {
         match merge {
+            SignalMerge::Selector => self.get(judge),
             SignalMerge::Priority => {
                 if self.touch != Signal::Neutral {
                     self.touch
@@ -205,7 +218,7 @@ pub fn combine(how: Combine, xs: &[f32]) -> Option<f32> {
 }
 
 /// What the critic remembers of the previous frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Memory {
     /// A previous frame exists.
     valid: bool,
@@ -215,6 +228,21 @@ struct Memory {
     range: Option<f32>,
     /// Its combined light reading, if it had light sensors.
     light: Option<f32>,
+    /// The policy fig. 13's selector picks after the previous verdict
+    /// ([`Reinforcement::selected`]): what [`SignalMerge::Selector`] reads next.
+    selected: SensorType,
+}
+
+impl Default for Memory {
+    fn default() -> Memory {
+        Memory {
+            valid: false,
+            contact: false,
+            range: None,
+            light: None,
+            selected: SensorType::Light,
+        }
+    }
 }
 
 /// The critic (see the module docs). Size: [`Critic::STATE_BYTES`].
@@ -270,20 +298,30 @@ impl Critic {
         let range = combine(self.cfg.range_combine, now.range());
         let light = combine(self.cfg.light_combine, now.light());
         let prev = self.memory;
+        let verdict = prev.valid.then(|| Reinforcement {
+            touch: touch_policy(prev.contact, contact),
+            range: range_policy(prev.range, range, self.cfg.range_threshold),
+            light: light_policy(prev.light, light, self.cfg.light_deadband),
+        });
         self.memory = Memory {
             valid: true,
             contact,
             range,
             light,
+            selected: Reinforcement::selected(verdict.as_ref()),
         };
-        if !prev.valid {
-            return None;
-        }
-        Some(Reinforcement {
-            touch: touch_policy(prev.contact, contact),
-            range: range_policy(prev.range, range, self.cfg.range_threshold),
-            light: light_policy(prev.light, light, self.cfg.light_deadband),
-        })
+        verdict
+    }
+
+    /// [`Critic::judge`], and the verdict merged into the one signal of the configured
+    /// [`SignalMerge`] (neutral on the first frame). [`SignalMerge::Selector`] reads the
+    /// policy selected after the *previous* verdict, as fig. 13 picks the module whose
+    /// critic judges the next move.
+    pub fn judge_signal(&mut self, now: &Inputs) -> (Option<Reinforcement>, Signal) {
+        let judge = self.memory.selected;
+        let verdict = self.judge(now);
+        let signal = verdict.map_or(Signal::Neutral, |r| r.merged(self.cfg.merge, judge));
+        (verdict, signal)
     }
 }
 
@@ -328,8 +366,9 @@ pub fn light_policy(before: Option<f32>, now: Option<f32>, deadband: f32) -> Sig
     }
 }
 
-/// Checkpoint: 3 words — flags (bit 0 valid, 1 contact, 2 has range, 3 has light), the
-/// combined range and light readings (0.0 when absent). The configuration is not
+/// Checkpoint: 3 words — flags (bit 0 valid, 1 contact, 2 has range, 3 has light,
+/// bits 4–5 the selected policy's index 0..=2), the combined range and light readings
+/// (0.0 when absent). The configuration is not
 /// state: it comes with the `Hello` of the run.
 impl Persist for Critic {
     const WORDS: u32 = 3;
@@ -339,7 +378,8 @@ impl Persist for Critic {
         let flags = u32::from(m.valid)
             | u32::from(m.contact) << 1
             | u32::from(m.range.is_some()) << 2
-            | u32::from(m.light.is_some()) << 3;
+            | u32::from(m.light.is_some()) << 3
+            | (m.selected.index() as u32) << 4;
         s.u32(flags);
         s.f32(m.range.unwrap_or(0.0));
         s.f32(m.light.unwrap_or(0.0));
@@ -350,8 +390,10 @@ impl Persist for Critic {
         let mut flags = u32::from(m.valid)
             | u32::from(m.contact) << 1
             | u32::from(m.range.is_some()) << 2
-            | u32::from(m.light.is_some()) << 3;
-        l.u32_at_most(&mut flags, 0xF);
+            | u32::from(m.light.is_some()) << 3
+            | (m.selected.index() as u32) << 4;
+        // Bits 4–5 = 3 is not a policy: refused like any other out-of-range word.
+        l.u32_at_most(&mut flags, 0x2F);
         let mut range = m.range.unwrap_or(0.0);
         let mut light = m.light.unwrap_or(0.0);
         // Combined readings: `Sum` of up to MAX_RANGE values in [0, 1].
@@ -361,6 +403,7 @@ impl Persist for Critic {
         m.contact = flags & 2 != 0;
         m.range = (flags & 4 != 0).then_some(range);
         m.light = (flags & 8 != 0).then_some(light);
+        m.selected = SensorType::from_index((flags >> 4) as usize & 3).unwrap_or(SensorType::Light);
     }
 }
 
@@ -523,23 +566,23 @@ mod tests {
             range: Punish,
             light: Reward,
         };
-        assert_eq!(r.merged(SignalMerge::Priority), Punish);
-        assert_eq!(r.merged(SignalMerge::Sum), Neutral);
+        assert_eq!(r.merged(SignalMerge::Priority, SensorType::Light), Punish);
+        assert_eq!(r.merged(SignalMerge::Sum, SensorType::Light), Neutral);
         let r = Reinforcement {
             touch: Reward,
             range: Punish,
             light: Reward,
         };
-        assert_eq!(r.merged(SignalMerge::Priority), Reward);
-        assert_eq!(r.merged(SignalMerge::Sum), Reward);
+        assert_eq!(r.merged(SignalMerge::Priority, SensorType::Light), Reward);
+        assert_eq!(r.merged(SignalMerge::Sum, SensorType::Light), Reward);
         let r = Reinforcement {
             touch: Neutral,
             range: Neutral,
             light: Punish,
         };
-        assert_eq!(r.merged(SignalMerge::Priority), Punish);
+        assert_eq!(r.merged(SignalMerge::Priority, SensorType::Light), Punish);
         assert_eq!(
-            Reinforcement::NEUTRAL.merged(SignalMerge::Priority),
+            Reinforcement::NEUTRAL.merged(SignalMerge::Priority, SensorType::Light),
             Neutral
         );
     }
@@ -573,9 +616,58 @@ mod tests {
         assert_eq!(a, b);
         let next = frame(FREE, [0.2; 4], [0.3; 4]);
         assert_eq!(a.judge(&next), b.judge(&next));
+        // Bits 4–5 = 3 name no policy.
         assert_eq!(
-            write_words(&mut b, 0, &[0x10, 0, 0]),
+            write_words(&mut b, 0, &[0x30, 0, 0]),
             Err(crate::controllers::state::StateError::InvalidWord { index: 0 })
         );
+    }
+
+    #[test]
+    fn selector_merge_reads_the_policy_picked_after_the_previous_verdict() {
+        let mut cfg = CriticConfig::default();
+        cfg.merge = SignalMerge::Selector;
+        let mut c = Critic::new(&cfg).unwrap();
+        let near = [0.1; 4];
+        // First frame: no verdict, neutral.
+        assert_eq!(
+            c.judge_signal(&frame(FREE, [0.2; 4], [0.4; 4])).1,
+            Signal::Neutral
+        );
+        // Closer to a wall and brighter: range punishes, but the move is judged by
+        // light (nothing was punished before it) → reward.
+        let (r, sig) = c.judge_signal(&frame(FREE, near, [0.5; 4]));
+        assert_eq!(r.unwrap().range, Signal::Punish);
+        assert_eq!(sig, Signal::Reward);
+        // Away from the wall and darker: light punishes, but after a range punishment
+        // range judges → reward.
+        let (r, sig) = c.judge_signal(&frame(FREE, [0.2; 4], [0.4; 4]));
+        assert_eq!(r.unwrap().light, Signal::Punish);
+        assert_eq!(sig, Signal::Reward);
+        // A contact is judged by light (neutral: unchanged), the next tick by touch.
+        assert_eq!(
+            c.judge_signal(&frame([true, false, false, false], [0.2; 4], [0.4; 4]))
+                .1,
+            Signal::Neutral
+        );
+        assert_eq!(
+            c.judge_signal(&frame([true, false, false, false], [0.2; 4], [0.4; 4]))
+                .1,
+            Signal::Punish
+        );
+        // Free again, though darker: judged by touch (moving away from a collision).
+        assert_eq!(
+            c.judge_signal(&frame(FREE, [0.2; 4], [0.3; 4])).1,
+            Signal::Reward
+        );
+        // The selection survives a checkpoint.
+        let mut words = [0u32; 3];
+        read_words(&c, 0, &mut words);
+        let mut d = Critic::new(&cfg).unwrap();
+        write_words(&mut d, 0, &words).unwrap();
+        assert_eq!(c, d);
+        // Reset forgets it.
+        c.reset();
+        assert_eq!(c, Critic::new(&cfg).unwrap());
     }
 }

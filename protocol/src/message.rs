@@ -363,14 +363,14 @@ pub struct CriticConfig {
 }
 
 impl Default for CriticConfig {
-    /// `{ Max, Min, 0.25, 0.0, Priority }`.
+    /// `{ Max, Min, 0.25, 0.0, Selector }`.
     fn default() -> Self {
         CriticConfig {
             light_combine: Combine::Max,
             range_combine: Combine::Min,
             range_threshold: 0.25,
             light_deadband: 0.0,
-            merge: SignalMerge::Priority,
+            merge: SignalMerge::Selector,
         }
     }
 }
@@ -396,6 +396,11 @@ named_enum! {
         Priority => "priority",
         /// The sign of the sum of the three signals.
         Sum => "sum",
+        /// Crill's reinforcement without Crill's modules: the verdict of the one policy
+        /// fig. 13's selector would consult — touch if touch punished on the previous
+        /// tick, else range if range punished then, else light. Stateful (one word of
+        /// controller memory).
+        Selector => "selector",
     }
 }
 

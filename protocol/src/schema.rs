@@ -31,7 +31,7 @@ pub const SCHEMA: &str = concat!(
     "CriticConfig = struct { light_combine: Combine, range_combine: Combine, ",
     "range_threshold: f32, light_deadband: f32, merge: SignalMerge }\n",
     "Combine = enum { 0 Max, 1 Min, 2 Mean, 3 Sum }\n",
-    "SignalMerge = enum { 0 Priority, 1 Sum }\n",
+    "SignalMerge = enum { 0 Priority, 1 Sum, 2 Selector }\n",
     "SensorFrame = struct { tick: u32, bump: Vec<bool, 8>, range: Vec<f32, 12>, ",
     "light: Vec<f32, 4>, extra: Vec<f32, 4> }\n",
     "MotorCommand = struct { tick: u32, motor: u8, telemetry: Telemetry }\n",

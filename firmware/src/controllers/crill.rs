@@ -102,11 +102,7 @@ fn module_input<const I: usize>(inputs: &Inputs, modal: bool, m: usize) -> [f32;
 
 /// Fig. 13's selector: the module that drives after verdict `r`.
 pub fn select(r: Option<&Reinforcement>) -> usize {
-    match r {
-        Some(r) if r.touch.is_punish() => 0,
-        Some(r) if r.range.is_punish() => 1,
-        _ => 2,
-    }
+    Reinforcement::selected(r).index()
 }
 
 /// Which modules learn from a non-neutral signal `sig` of the module `last` that drove.

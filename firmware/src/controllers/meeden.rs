@@ -13,7 +13,7 @@
 //! neutral here — no range sensors); learning is CRBP on the executed action; then
 //! forward and sample, as for every controller.
 
-use protocol::{ControllerConfig, ControllerKind, SignalMerge, Telemetry};
+use protocol::{ControllerConfig, ControllerKind, Telemetry};
 
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
@@ -50,7 +50,6 @@ pub struct Meeden {
     critic: Critic,
     rng: Rng,
     learn: Learning,
-    merge: SignalMerge,
     fingerprint: u32,
     ticks: u32,
     have_prev: bool,
@@ -77,7 +76,6 @@ impl Meeden {
             critic,
             rng,
             learn,
-            merge: cfg.critic.merge,
             fingerprint: fingerprint(ControllerKind::Meeden, cfg),
             ticks: 0,
             have_prev: false,
@@ -135,11 +133,7 @@ impl Controller for Meeden {
     }
 
     fn step(&mut self, inputs: &Inputs) -> Step {
-        let verdict = self.critic.judge(inputs);
-        let signal = verdict
-            .as_ref()
-            .map(|r| r.merged(self.merge))
-            .unwrap_or(Signal::Neutral);
+        let (verdict, signal) = self.critic.judge_signal(inputs);
         if self.learn.learning && self.have_prev && signal != Signal::Neutral {
             let o: [f32; OUTPUTS] = crbp::from_motor_bits(self.action);
             let t = crbp::targets(&o, signal.is_reward());
@@ -216,10 +210,22 @@ mod tests {
             .unwrap()
             .0;
         m.step(&free);
+        // Default merge `Selector`: the move into the end is judged by light (unchanged:
+        // neutral, no learning); the next move, still in contact, by touch.
         let before = m.net().clone();
+        let s = m.step(&hit);
+        assert_eq!(s.telemetry.reinforcement[0], -1);
+        assert_eq!(s.telemetry.signal, 0);
+        assert_eq!(before.params(), m.net().params());
         let s = m.step(&hit);
         assert_eq!(s.telemetry.signal, -1);
         assert_ne!(before.params(), m.net().params());
         assert!(s.motor <= 1);
+        // `Priority` punishes the move into the end itself.
+        let mut cfg = ControllerConfig::default();
+        cfg.critic.merge = protocol::SignalMerge::Priority;
+        let mut m = Meeden::new(&cfg, 2).unwrap();
+        m.step(&free);
+        assert_eq!(m.step(&hit).telemetry.signal, -1);
     }
 }

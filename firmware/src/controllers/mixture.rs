@@ -22,7 +22,7 @@
 //! (experts MLP 12-4-3, gate SRN 12+4 → 4 → 3), [`MergeV2`] (experts MLP 4-4-3 each on
 //! its own modality — expert 1 bump, 2 range, 3 light — gate SRN on all 12).
 
-use protocol::{ControllerConfig, ControllerKind, GateRule, SignalMerge, Telemetry};
+use protocol::{ControllerConfig, ControllerKind, GateRule, Telemetry};
 
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
@@ -55,7 +55,6 @@ pub struct Mixture<E, G, const EI: usize> {
     rng: Rng,
     learn: Learning,
     gate_rule: GateRule,
-    merge: SignalMerge,
     kind: ControllerKind,
     modal: bool,
     fingerprint: u32,
@@ -200,7 +199,6 @@ where
             rng,
             learn,
             gate_rule: cfg.gate_rule,
-            merge: cfg.critic.merge,
             kind,
             modal,
             fingerprint: fingerprint(kind, cfg),
@@ -330,11 +328,7 @@ where
     }
 
     fn step(&mut self, inputs: &Inputs) -> Step {
-        let verdict = self.critic.judge(inputs);
-        let signal = verdict
-            .as_ref()
-            .map(|r| r.merged(self.merge))
-            .unwrap_or(Signal::Neutral);
+        let (verdict, signal) = self.critic.judge_signal(inputs);
         self.learn_from(signal);
         for (q, e) in self.experts.iter_mut().enumerate() {
             e.forward(&expert_input::<EI>(inputs, self.modal, q));

@@ -396,10 +396,24 @@ pub fn record_of(index: u32, seed: u64, r: &RunResult, bucket: u32, modules: usi
         light_ticks: r.light_ticks.clone(),
         bumps: r.bumps,
         module_ticks,
+        punished_by: punished_by(&r.verdicts),
         reward_curve: reward,
         punish_curve: punish,
         restarts: u32::try_from(r.faults.len()).unwrap_or(u32::MAX),
     }
+}
+
+/// Ticks on which each critic policy (touch, range, light) punished.
+pub fn punished_by(verdicts: &[[i8; 3]]) -> [u32; 3] {
+    let mut n = [0u32; 3];
+    for v in verdicts {
+        for (c, x) in n.iter_mut().zip(v.iter()) {
+            if *x < 0 {
+                *c = c.saturating_add(1);
+            }
+        }
+    }
+    n
 }
 
 /// Modules / experts a controller kind reports in telemetry.

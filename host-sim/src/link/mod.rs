@@ -341,6 +341,8 @@ pub struct RunResult {
     pub signals: Vec<i8>,
     /// The module / expert that drove each tick (`u8::MAX`: none reported).
     pub modules: Vec<u8>,
+    /// The critic's three verdicts (touch, range, light; −1, 0, +1) on each tick.
+    pub verdicts: Vec<[i8; 3]>,
     /// Steps that bumped into a solid.
     pub bumps: u32,
     /// Per-tick motor bits, if recorded.
@@ -665,6 +667,7 @@ struct Checkpoint {
 struct Recorder {
     signals: Vec<i8>,
     modules: Vec<u8>,
+    verdicts: Vec<[i8; 3]>,
     bumped: Vec<bool>,
     motor: Vec<u8>,
     trajectory: Vec<TrajPoint>,
@@ -695,6 +698,7 @@ impl Recorder {
     fn rollback(&mut self, m: &RecMark) {
         self.signals.truncate(m.ticks);
         self.modules.truncate(m.ticks);
+        self.verdicts.truncate(m.ticks);
         self.bumped.truncate(m.ticks);
         self.motor.truncate(m.ticks);
         self.trajectory.truncate(m.trajectory);
@@ -849,6 +853,8 @@ pub fn run<T: Transport + ?Sized>(
         let tel = &motor.telemetry;
         rec.signals.push(tel.signal.clamp(-1, 1));
         rec.modules.push(tel.module.unwrap_or(u8::MAX));
+        let v = |i: usize| tel.reinforcement.get(i).map_or(0, |r| (*r).clamp(-1, 1));
+        rec.verdicts.push([v(0), v(1), v(2)]);
         rec.motor.push(motor.motor);
         let out: StepOutcome = sim.step(motor.motor);
         rec.bumped.push(out.bumped);
@@ -901,6 +907,7 @@ pub fn run<T: Transport + ?Sized>(
         bumps: u32::try_from(rec.bumped.iter().filter(|b| **b).count()).unwrap_or(u32::MAX),
         signals: rec.signals,
         modules: rec.modules,
+        verdicts: rec.verdicts,
         motor: opts.record_motor.then_some(rec.motor),
         trajectory: opts.record_trajectory.then_some(rec.trajectory),
         faults,

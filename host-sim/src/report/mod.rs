@@ -50,6 +50,8 @@ pub struct RunRecord {
     pub bumps: u32,
     /// Ticks each module / expert drove.
     pub module_ticks: Vec<u32>,
+    /// Ticks each critic policy (touch, range, light) punished.
+    pub punished_by: [u32; 3],
     /// Rewards per curve bucket.
     pub reward_curve: Vec<u32>,
     /// Punishments per curve bucket.
@@ -93,6 +95,9 @@ pub struct VariantReport {
     pub bumps: Vec<u32>,
     /// Per run: ticks each module / expert drove.
     pub module_ticks: Vec<Vec<u32>>,
+    /// Per run: ticks each critic policy (touch, range, light) punished.
+    #[serde(default)]
+    pub punished_by: Vec<[u32; 3]>,
     /// Per run: rewards per curve bucket.
     pub reward_curve: Vec<Vec<u32>>,
     /// Per run: punishments per curve bucket.
@@ -143,6 +148,7 @@ impl VariantReport {
             light_ticks: runs.iter().map(|r| r.light_ticks.clone()).collect(),
             bumps: runs.iter().map(|r| r.bumps).collect(),
             module_ticks: runs.iter().map(|r| r.module_ticks.clone()).collect(),
+            punished_by: runs.iter().map(|r| r.punished_by).collect(),
             reward_curve: runs.iter().map(|r| r.reward_curve.clone()).collect(),
             punish_curve: runs.iter().map(|r| r.punish_curve.clone()).collect(),
             restarts: runs.iter().map(|r| r.restarts).collect(),
@@ -163,6 +169,7 @@ impl VariantReport {
             self.light_ticks.len(),
             self.bumps.len(),
             self.module_ticks.len(),
+            self.punished_by.len(),
             self.reward_curve.len(),
             self.punish_curve.len(),
             self.restarts.len(),
@@ -184,6 +191,7 @@ impl VariantReport {
                 light_ticks: self.light_ticks[i].clone(),
                 bumps: self.bumps[i],
                 module_ticks: self.module_ticks[i].clone(),
+                punished_by: self.punished_by[i],
                 reward_curve: self.reward_curve[i].clone(),
                 punish_curve: self.punish_curve[i].clone(),
                 restarts: self.restarts[i],

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use firmware::controllers::{AnyController, Controller, Inputs, SensorShape};
-use firmware::critic::{Critic, Reinforcement};
+use firmware::critic::{Critic, Reinforcement, Signal};
 use protocol::{ControllerConfig, ControllerKind, Hello, Telemetry};
 
 use crate::delayed::dataset::{Dataset, Recorder};
@@ -379,6 +379,8 @@ pub struct ViewApp {
     pub(crate) telemetry: Telemetry,
     critic: Critic,
     pub(crate) manual_reinf: Option<Reinforcement>,
+    /// The merged signal of the last manual step (the critic's configured merge).
+    pub(crate) manual_signal: Signal,
     pub(crate) move_dir: Option<f64>,
     pub(crate) bumps: u64,
     pub(crate) charts: Charts,
@@ -491,6 +493,7 @@ impl ViewApp {
             telemetry: Telemetry::default(),
             critic,
             manual_reinf: None,
+            manual_signal: Signal::Neutral,
             move_dir: None,
             bumps: 0,
             charts: Charts::new(),
@@ -800,6 +803,7 @@ impl ViewApp {
         self.last_motor = None;
         self.telemetry = Telemetry::default();
         self.manual_reinf = None;
+        self.manual_signal = Signal::Neutral;
         self.critic.reset();
         self.move_dir = None;
         self.bumps = 0;
@@ -1051,12 +1055,13 @@ impl ViewApp {
         }
         let readings = self.sim.sense();
         let frame = readings.clone().into_frame(0);
-        self.manual_reinf = Inputs::from_frame(&frame, self.shape)
-            .ok()
-            .and_then(|(inputs, _)| self.critic.judge(&inputs));
-        let signal = self
-            .manual_reinf
-            .map_or(0, |r| r.merged(self.critic.config().merge).as_i8());
+        let (reinf, signal) = match Inputs::from_frame(&frame, self.shape) {
+            Ok((inputs, _)) => self.critic.judge_signal(&inputs),
+            Err(_) => (None, Signal::Neutral),
+        };
+        self.manual_reinf = reinf;
+        self.manual_signal = signal;
+        let signal = signal.as_i8();
         self.charts.push_signal(self.sim.tick() + 1, signal);
         let motor = code & mask(self.world.robot.kind);
         self.record(&readings, motor);

@@ -403,7 +403,7 @@ impl ViewApp {
                     let a = x.as_array();
                     (
                         [a[0].as_i8(), a[1].as_i8(), a[2].as_i8()],
-                        Some(x.merged(protocol::SignalMerge::Priority).as_i8()),
+                        Some(self.manual_signal.as_i8()),
                     )
                 }
                 None => ([0; 3], None),
