@@ -625,8 +625,10 @@ mod tests {
 
     #[test]
     fn selector_merge_reads_the_policy_picked_after_the_previous_verdict() {
-        let mut cfg = CriticConfig::default();
-        cfg.merge = SignalMerge::Selector;
+        let cfg = CriticConfig {
+            merge: SignalMerge::Selector,
+            ..CriticConfig::default()
+        };
         let mut c = Critic::new(&cfg).unwrap();
         let near = [0.1; 4];
         // First frame: no verdict, neutral.
