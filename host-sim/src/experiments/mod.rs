@@ -793,7 +793,7 @@ pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
 /// Keys: `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
-/// `min` | `mean` | `sum`), `signal_merge` (`priority` | `sum`).
+/// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ConfigOverrides {
     /// `KEY=VALUE` pairs, validated, in the order given.
