@@ -157,3 +157,47 @@ fn bptt_carries_the_stimulus_to_the_decision_frame_where_elman_does_not() {
         "one-step training now separates the worlds too: {y:?}"
     );
 }
+
+/// The `memory` recipe (docs/DELAYED.md, "Recipes"), guarded: enhanced SRNs at γ = 0.9
+/// trained for delay 1 and tested closed-loop from the aisle centre (6 seeds × 2
+/// worlds) make the correct U-turn in nearly every test, where the same nets trained
+/// with the thesis' phase-2 settings do not.
+#[test]
+fn memory_recipe_remembers_the_notch_at_delay_1_from_the_centre() {
+    use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Settings};
+    use host_sim::delayed::train::Recipe;
+    let run = |recipe: Recipe| {
+        let s = Settings {
+            nets: vec![NetSpec {
+                net: NetName::Esrn,
+                gain: Some(0.9),
+            }],
+            delays: vec![1],
+            seeds: 6,
+            laterals: vec![0.0],
+            path: BoardPath::Direct,
+            progress: false,
+            recipe,
+            train: recipe.config(),
+            ..Settings::study1()
+        };
+        let r = study1::run(&s).expect("study 1 runs");
+        assert_eq!(r.points.len(), 1);
+        r.points[0].clone()
+    };
+    let memory = run(Recipe::Memory);
+    assert_eq!(memory.tests, 12);
+    assert!(
+        memory.correct >= 10 && memory.above_chance,
+        "memory recipe: {} of 12 correct (p {})",
+        memory.correct,
+        memory.p_value
+    );
+    let thesis = run(Recipe::Thesis);
+    assert!(
+        thesis.correct + 4 <= memory.correct,
+        "thesis recipe {} vs memory recipe {} of 12",
+        thesis.correct,
+        memory.correct
+    );
+}

@@ -12,7 +12,7 @@ use crate::experiments::ExperimentArgs;
 use crate::link::TransportKind;
 
 use super::experiment::{BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport};
-use super::train::{Phase2Start, Training};
+use super::train::{Phase2Start, Recipe, Training};
 use super::{report, study1, study2};
 
 /// The experiment names this module serves.
@@ -56,14 +56,20 @@ pub struct DelayedArgs {
     /// delayed-2: go-signal step of the training set (default 5).
     #[arg(long, value_name = "STEPS")]
     pub train_delay: Option<u32>,
+    /// delayed-1/2: the training settings the options below start from: thesis
+    /// (default; the thesis' phase-2 lr 0.07, momentum 0.15; 2,500 epochs, sequential,
+    /// decision weight 1) or memory (phase 2 fresh, lr 0.015, momentum 0.9, 8,000
+    /// epochs, decision weight 10). Phase 1 is the thesis' in both.
+    #[arg(long, value_name = "NAME")]
+    pub recipe: Option<String>,
     /// delayed-1/2: most epochs of phase 1 (default 500).
     #[arg(long, value_name = "N")]
     pub epochs1: Option<u32>,
-    /// delayed-1/2: most epochs of phase 2 (default 2500).
+    /// delayed-1/2: most epochs of phase 2 (recipe thesis 2,500, memory 8,000).
     #[arg(long, value_name = "N")]
     pub epochs2: Option<u32>,
-    /// delayed-1/2: how the training phases connect: sequential (default), fresh or
-    /// phase1.
+    /// delayed-1/2: how the training phases connect: sequential (recipe thesis),
+    /// fresh (recipe memory) or phase1.
     #[arg(long, value_name = "FROM")]
     pub phase2_start: Option<String>,
     /// delayed-1/2: net 45° steps for a turn verdict (default 4, a U-turn).
@@ -81,16 +87,16 @@ pub struct DelayedArgs {
     #[arg(long, value_name = "N")]
     pub bptt_every: Option<u32>,
     /// delayed-1/2: weight of the decision frame's error (the first turn command;
-    /// default 1 = the plain squared error; 5 pairs with --training bptt).
+    /// recipe thesis 1 = the plain squared error, memory 10).
     #[arg(long, value_name = "W")]
     pub decision_weight: Option<f32>,
     /// delayed-1/2: phase-1 learning rate (default 0.3, the thesis').
     #[arg(long, value_name = "LR")]
     pub lr1: Option<f32>,
-    /// delayed-1/2: phase-2 learning rate (default 0.07, the thesis').
+    /// delayed-1/2: phase-2 learning rate (recipe thesis 0.07, memory 0.015).
     #[arg(long, value_name = "LR")]
     pub lr2: Option<f32>,
-    /// delayed-1/2: phase-2 momentum (default 0.15, the thesis').
+    /// delayed-1/2: phase-2 momentum (recipe thesis 0.15, memory 0.9).
     #[arg(long, value_name = "MU")]
     pub momentum2: Option<f32>,
 }
@@ -151,6 +157,11 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
         Settings::study1()
     };
     s.seed = args.seed;
+    if let Some(r) = &d.recipe {
+        s.recipe = Recipe::from_name(r)
+            .ok_or_else(|| u(format!("--recipe: `{r}` (choose memory or thesis)")))?;
+        s.train = s.recipe.config();
+    }
     if let Some(j) = args.jobs {
         s.jobs = j.max(1);
     }

@@ -27,7 +27,7 @@ use super::closed_loop::{
 };
 use super::task::DelayedTask;
 use super::teacher::TeacherError;
-use super::train::{self, PhaseReport, Sequences, TrainConfig, TrainError};
+use super::train::{self, PhaseReport, Recipe, Sequences, TrainConfig, TrainError};
 
 /// The four net kinds of ch. 9.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -596,6 +596,9 @@ pub struct SettingsRecord {
     pub train_laterals: Vec<f64>,
     /// Study 2: the go-signal step of the training set.
     pub train_delay: Option<u32>,
+    /// The recipe `train` started from (options may have changed it since).
+    #[serde(default = "default_recipe")]
+    pub recipe: Recipe,
     /// Training.
     pub train: TrainConfig,
     /// Test tick limit.
@@ -706,6 +709,8 @@ pub struct Settings {
     pub train_laterals: Vec<f64>,
     /// Study 2: the go-signal step of the training set (thesis: 5).
     pub train_delay: u32,
+    /// The training recipe `train` started from.
+    pub recipe: Recipe,
     /// Training.
     pub train: TrainConfig,
     /// Test tick limit.
@@ -714,6 +719,10 @@ pub struct Settings {
     pub judge_steps: u32,
     /// How tests reach the controller.
     pub path: BoardPath,
+}
+
+fn default_recipe() -> Recipe {
+    Recipe::Thesis
 }
 
 /// The thesis' gains.
@@ -739,6 +748,7 @@ impl Settings {
             laterals: vec![-8.0, -4.0, 0.0, 4.0, 8.0],
             train_laterals: vec![0.0],
             train_delay: 5,
+            recipe: Recipe::Thesis,
             train: TrainConfig::default(),
             tick_limit: 300,
             judge_steps: 4,
@@ -777,6 +787,7 @@ impl Settings {
             laterals: self.laterals.clone(),
             train_laterals: self.train_laterals.clone(),
             train_delay: study2.then_some(self.train_delay),
+            recipe: self.recipe,
             train: self.train,
             tick_limit: self.tick_limit,
             judge_steps: self.judge_steps,

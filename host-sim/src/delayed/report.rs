@@ -164,8 +164,9 @@ pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
     let _ = writeln!(
         m,
         "Seed {}, {} training seed(s) per {}, test starts at lateral offsets {:?} in both \
-         worlds, demonstrations from {:?}; training: phase 1 lr {} momentum {} (≤ {} epochs), \
-         phase 2 lr {} momentum {} (≤ {} epochs, start: {:?}), weights ±{}, no bias; \
+         worlds, demonstrations from {:?}; training (recipe `{}`, {}): phase 1 lr {} momentum {} \
+         (≤ {} epochs), phase 2 lr {} momentum {} (≤ {} epochs, start: {:?}), decision-frame \
+         weight {}, weights ±{}, no bias; \
          controllers reached {}; verdict = direction of the first net {}×45° turn within {} \
          ticks. Run time {secs:.1} s with {} job(s).\n",
         r.seed,
@@ -173,6 +174,8 @@ pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
         if study1 { "point" } else { "net" },
         st.laterals,
         st.train_laterals,
+        st.recipe.name(),
+        st.train.training.name(),
         st.train.phase1.lr,
         st.train.phase1.momentum,
         st.train.phase1.epochs,
@@ -180,6 +183,7 @@ pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
         st.train.phase2.momentum,
         st.train.phase2.epochs,
         st.train.phase2_start,
+        st.train.decision_weight,
         st.train.init_weight,
         match st.path.as_str() {
             "direct" => "in-process (direct)".to_string(),

@@ -177,7 +177,74 @@ impl Default for TrainConfig {
     }
 }
 
+/// A named set of training settings (`--recipe`; docs/DELAYED.md, "Recipes").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Recipe {
+    /// The thesis' settings as printed ([`TrainConfig::default`]); the studies' default.
+    Thesis,
+    /// The settings under which the enhanced SRN was measured to remember from the
+    /// aisle centre ([`TrainConfig::memory`]).
+    Memory,
+}
+
+impl Recipe {
+    /// Every recipe.
+    pub const ALL: [Recipe; 2] = [Recipe::Thesis, Recipe::Memory];
+
+    /// `thesis`, `memory`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Recipe::Thesis => "thesis",
+            Recipe::Memory => "memory",
+        }
+    }
+
+    /// The recipe called `s`.
+    pub fn from_name(s: &str) -> Option<Recipe> {
+        Recipe::ALL.into_iter().find(|r| r.name() == s)
+    }
+
+    /// Its settings.
+    pub fn config(self) -> TrainConfig {
+        match self {
+            Recipe::Thesis => TrainConfig::default(),
+            Recipe::Memory => TrainConfig::memory(),
+        }
+    }
+}
+
+/// [`TrainConfig::memory`]'s phase-2 learning rate.
+pub const MEMORY_LR2: f32 = 0.015;
+/// [`TrainConfig::memory`]'s phase-2 momentum (phase 1's, the thesis').
+pub const MEMORY_MOMENTUM2: f32 = 0.9;
+/// [`TrainConfig::memory`]'s phase-2 epochs.
+pub const MEMORY_EPOCHS2: u32 = 8_000;
+/// [`TrainConfig::memory`]'s decision-frame weight.
+pub const MEMORY_DECISION_WEIGHT: f32 = 10.0;
+
 impl TrainConfig {
+    /// The `memory` recipe (docs/DELAYED.md): phase 1 as the thesis; phase 2 from the
+    /// initial weights ([`Phase2Start::Fresh`]) at lr [`MEMORY_LR2`] with momentum
+    /// [`MEMORY_MOMENTUM2`] for at most [`MEMORY_EPOCHS2`] epochs, the decision frame's
+    /// error × [`MEMORY_DECISION_WEIGHT`]; one step in time, weights ±0.1, no bias.
+    /// Its effective phase-2 step `lr / (1 − momentum)` = 0.15 is of the thesis' order
+    /// (0.07 / 0.85 = 0.08); the momentum averages the one decision frame per sequence
+    /// over many epochs instead of letting the straight frames around it win.
+    pub fn memory() -> Self {
+        let d = TrainConfig::default();
+        TrainConfig {
+            decision_weight: MEMORY_DECISION_WEIGHT,
+            phase2: Phase {
+                lr: MEMORY_LR2,
+                momentum: MEMORY_MOMENTUM2,
+                epochs: MEMORY_EPOCHS2,
+            },
+            phase2_start: Phase2Start::Fresh,
+            ..d
+        }
+    }
+
     /// The alternative of docs/DELAYED.md: [`Training::Bptt`] updating every 16
     /// frames, decision frame weighted [`BPTT_DECISION_WEIGHT`], otherwise as the
     /// default (`--training bptt --decision-weight 5`).
