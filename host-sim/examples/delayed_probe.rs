@@ -118,7 +118,7 @@ fn main() {
                     seed: rs,
                     train: &cfg,
                     tests: &ts,
-                    phase1_test: ts[0].clone(),
+                    phase1_test: ts[0],
                     path: BoardPath::Direct,
                 };
                 let out = study1::dispatch(NetName::Esrn, &input).unwrap();
