@@ -7,7 +7,8 @@
 //! cargo run --release -p host-sim --example delayed_probe -- [key=value …]
 //!   delays=1,2,3  gamma=0.9  seeds=6  first=1 (first seed)  training=elman|bptt  dw=5 (decision weight)
 //!   lr1=0.3 m1=0.9 e1=500  lr2=0.07 m2=0.9 e2=2500  start=sequential|fresh|phase1
-//!   w=0.1 (initial weights)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
+//!   w=0.1 (initial weights)  closed=1 (also test closed-loop, from lat=X)  job=1
+//!   cli=1 (the initial weights of `experiment delayed-1 --seed 1`)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
 //!   hidden states and inputs at ticks 50 and 70, decision outputs)
 //! ```
 //!
@@ -145,6 +146,7 @@ fn main() {
                     let mut b = DirectBoard(c);
                     let spec = TestSpec {
                         decision: Some(delay),
+                        lateral: g("lat", "0").parse().unwrap(),
                         ..TestSpec::default()
                     };
                     let o = run_test(task, &mut b, &spec).unwrap();
