@@ -169,7 +169,12 @@ impl VariantReport {
             self.light_ticks.len(),
             self.bumps.len(),
             self.module_ticks.len(),
-            self.punished_by.len(),
+            // Reports written before `punished_by` existed have none (read as zeros).
+            if self.punished_by.is_empty() {
+                n
+            } else {
+                self.punished_by.len()
+            },
             self.reward_curve.len(),
             self.punish_curve.len(),
             self.restarts.len(),
@@ -191,7 +196,7 @@ impl VariantReport {
                 light_ticks: self.light_ticks[i].clone(),
                 bumps: self.bumps[i],
                 module_ticks: self.module_ticks[i].clone(),
-                punished_by: self.punished_by[i],
+                punished_by: self.punished_by.get(i).copied().unwrap_or_default(),
                 reward_curve: self.reward_curve[i].clone(),
                 punish_curve: self.punish_curve[i].clone(),
                 restarts: self.restarts[i],
