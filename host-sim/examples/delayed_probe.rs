@@ -8,7 +8,10 @@
 //!   delays=1,2,3  gamma=0.9  seeds=6  first=1 (first seed)  training=elman|bptt  dw=5 (decision weight)
 //!   lr1=0.3 m1=0.9 e1=500  lr2=0.07 m2=0.9 e2=2500  start=sequential|fresh|phase1
 //!   w=0.1 (initial weights)  closed=1 (also test closed-loop, from lat=X)  job=1
-//!   cli=1 (the initial weights of `experiment delayed-1 --seed 1`)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
+//!   cli=1 (the initial weights of `experiment delayed-1 --seed 1`)
+//!   lats=-8,0,8 (closed-loop correct U-turns from these starts, both worlds)
+//!   approach=-8,8 cut=36 (also train on the first 36 frames of demonstrations from
+//!   these starts: the aisle before the notch)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
 //!   hidden states and inputs at ticks 50 and 70, decision outputs)
 //! ```
 //!
@@ -66,9 +69,31 @@ fn main() {
     let verbose = g("v", "0") == "1";
     let tasks = DelayedTask::pair(Study::One);
     let (mut committed, mut direction, mut total) = (0, 0, 0);
+    let (mut closed_correct, mut closed_total) = (0usize, 0usize);
     let t0 = std::time::Instant::now();
     for &delay in &delays {
-        let sets = study1::training_sets(&tasks, delay, &[0.0], 0.1, 0.9).unwrap();
+        let mut sets = study1::training_sets(&tasks, delay, &[0.0], 0.1, 0.9).unwrap();
+        // approach=-8,8 cut=36: also train on the first `cut` frames (before the notch
+        // comes into view) of demonstrations from those lateral starts.
+        let approach: Vec<f64> = g("approach", "")
+            .split(',')
+            .filter(|x| !x.is_empty())
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let cut: usize = g("cut", "36").parse().unwrap();
+        for l in &approach {
+            let extra = study1::training_sets(&tasks, delay, &[*l], 0.1, 0.9).unwrap();
+            for w in 0..2 {
+                let mut seq = extra[w][0].clone();
+                seq.truncate(cut);
+                sets[w].push(seq);
+            }
+        }
+        let lats: Vec<f64> = g("lats", "")
+            .split(',')
+            .filter(|x| !x.is_empty())
+            .map(|x| x.parse().unwrap())
+            .collect();
         for seed in first..first + seeds {
             let nc = NetConfig {
                 init_weight: cfg.init_weight,
@@ -131,6 +156,29 @@ fn main() {
                     out.tests[0][0].verdict,
                     out.tests[0][1].verdict
                 );
+            }
+            if !lats.is_empty() {
+                use firmware::controllers::delayed::DelayedEsrn;
+                use host_sim::delayed::closed_loop::{DirectBoard, TestSpec, run_test};
+                let cc = protocol::ControllerConfig {
+                    learning: false,
+                    gamma,
+                    ..protocol::ControllerConfig::default()
+                };
+                for l in &lats {
+                    for task in tasks.iter() {
+                        let c = DelayedEsrn::with_study1(&cc, t.phase2.clone()).unwrap();
+                        let mut b = DirectBoard(c);
+                        let spec = TestSpec {
+                            decision: Some(delay),
+                            lateral: *l,
+                            ..TestSpec::default()
+                        };
+                        let o = run_test(task, &mut b, &spec).unwrap();
+                        closed_total += 1;
+                        closed_correct += usize::from(o.verdict == Some(task.turn));
+                    }
+                }
             }
             if g("closed", "0") == "1" {
                 use firmware::controllers::delayed::DelayedEsrn;
@@ -215,7 +263,7 @@ fn main() {
         }
     }
     println!(
-        "{:?}: committed {committed}/{total}, direction {direction}/{total} ({:.1}s)",
+        "{:?}: committed {committed}/{total}, direction {direction}/{total}, closed-loop correct {closed_correct}/{closed_total} ({:.1}s)",
         std::env::args().skip(1).collect::<Vec<_>>(),
         t0.elapsed().as_secs_f32()
     );
