@@ -157,7 +157,8 @@ fn main() {
                     out.tests[0][1].verdict
                 );
             }
-            if !lats.is_empty() {
+            // One closed-loop test of the phase-2 net in `task` from `lateral`.
+            let closed_test = |task: &DelayedTask, lateral: f64| {
                 use firmware::controllers::delayed::DelayedEsrn;
                 use host_sim::delayed::closed_loop::{DirectBoard, TestSpec, run_test};
                 let cc = protocol::ControllerConfig {
@@ -165,39 +166,26 @@ fn main() {
                     gamma,
                     ..protocol::ControllerConfig::default()
                 };
-                for l in &lats {
-                    for task in tasks.iter() {
-                        let c = DelayedEsrn::with_study1(&cc, t.phase2.clone()).unwrap();
-                        let mut b = DirectBoard(c);
-                        let spec = TestSpec {
-                            decision: Some(delay),
-                            lateral: *l,
-                            ..TestSpec::default()
-                        };
-                        let o = run_test(task, &mut b, &spec).unwrap();
-                        closed_total += 1;
-                        closed_correct += usize::from(o.verdict == Some(task.turn));
-                    }
+                let c = DelayedEsrn::with_study1(&cc, t.phase2.clone()).unwrap();
+                let spec = TestSpec {
+                    decision: Some(delay),
+                    lateral,
+                    ..TestSpec::default()
+                };
+                run_test(task, &mut DirectBoard(c), &spec).unwrap()
+            };
+            for l in &lats {
+                for task in tasks.iter() {
+                    let o = closed_test(task, *l);
+                    closed_total += 1;
+                    closed_correct += usize::from(o.verdict == Some(task.turn));
                 }
             }
             if g("closed", "0") == "1" {
-                use firmware::controllers::delayed::DelayedEsrn;
-                use host_sim::delayed::closed_loop::{DirectBoard, TestSpec, run_test};
-                let cc = protocol::ControllerConfig {
-                    learning: false,
-                    gamma,
-                    ..protocol::ControllerConfig::default()
-                };
+                let lateral: f64 = g("lat", "0").parse().unwrap();
                 let mut line = format!("  closed loop delay {delay} seed {seed}:");
                 for (w, task) in tasks.iter().enumerate() {
-                    let c = DelayedEsrn::with_study1(&cc, t.phase2.clone()).unwrap();
-                    let mut b = DirectBoard(c);
-                    let spec = TestSpec {
-                        decision: Some(delay),
-                        lateral: g("lat", "0").parse().unwrap(),
-                        ..TestSpec::default()
-                    };
-                    let o = run_test(task, &mut b, &spec).unwrap();
+                    let o = closed_test(task, lateral);
                     line += &format!(
                         " w{w} lost {:?} choice {:?} verdict {:?} first {:?};",
                         o.lost_at, o.choice, o.verdict, o.first_turn

@@ -398,8 +398,8 @@ named_enum! {
         Sum => "sum",
         /// Crill's reinforcement without Crill's modules: the verdict of the one policy
         /// fig. 13's selector would consult — touch if touch punished on the previous
-        /// tick, else range if range punished then, else light. Stateful (one word of
-        /// controller memory).
+        /// tick, else range if range punished then, else light. Stateful: the pick is
+        /// part of the critic's memory (2 bits of its checkpoint flags word).
         Selector => "selector",
     }
 }

@@ -245,6 +245,14 @@ fn back<const N: usize, const M: usize>(w: &[[f32; N]; M], delta: &[f32; M]) -> 
     crate::nets::weights_back(w, delta)
 }
 
+/// Adds the error a later step sends back (`carry`) to `v`.
+#[inline]
+fn add_carry<const N: usize>(v: &mut [f32; N], carry: &[f32; N]) {
+    for (x, c) in v.iter_mut().zip(carry.iter()) {
+        *x += *c;
+    }
+}
+
 // ---------------------------------------------------------------------------------
 // Srn
 // ---------------------------------------------------------------------------------
@@ -299,9 +307,7 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Unroll
         let dy = delta_out.copied().unwrap_or([0.0; O]);
         // c(t+1) = h(t): the carry adds to the hidden layer's back-propagated error.
         let mut bh = p.output.back(&dy);
-        for (b, c) in bh.iter_mut().zip(carry.iter()) {
-            *b += *c;
-        }
+        add_carry(&mut bh, carry);
         let dh = logistic_deltas(&bh, &step.h);
         acc_dense(&mut grad.output, &dy, &step.h, bias);
         acc_dense(&mut grad.hidden, &dh, &step.x, bias);
@@ -535,9 +541,7 @@ impl<const I: usize, const O: usize> Unroll<I, O> for Sdm<I, O> {
         let dy = delta_out.copied().unwrap_or([0.0; O]);
         // s(t+1) = u(t).
         let mut bu = p.output.back(&dy);
-        for (b, c) in bu.iter_mut().zip(carry.iter()) {
-            *b += *c;
-        }
+        add_carry(&mut bu, carry);
         let du = input_deltas(&bu, &step.u);
         acc_dense(&mut grad.output, &dy, &step.u, bias);
         acc_dense(&mut grad.state, &du, &step.s, bias);
