@@ -2,7 +2,11 @@
 //! the same seed gives the same JSON whatever `--jobs`, the report and charts are
 //! written, and the CLI refuses what does not apply.
 
-use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Settings, binomial_p, score};
+use host_sim::delayed::closed_loop::TestOutcome;
+use host_sim::delayed::experiment::{
+    BoardPath, NetName, NetSpec, PointAcc, Settings, binomial_p, score,
+};
+use host_sim::delayed::task::{DelayedTask, Study, TurnDir};
 use host_sim::delayed::{report, study1, study2};
 use host_sim::link::TransportKind;
 
@@ -172,4 +176,68 @@ fn cli_runs_a_tiny_study_and_refuses_what_does_not_apply() {
         assert!(!o.status.success(), "{bad:?} should fail");
         assert!(!o.stderr.is_empty());
     }
+}
+
+/// A synthetic outcome: the test in `task` from `lateral` turned `verdict`.
+fn outcome(task: &DelayedTask, lateral: f64, verdict: Option<TurnDir>) -> TestOutcome {
+    TestOutcome {
+        world: task.name().to_string(),
+        lateral,
+        expected: task.turn,
+        verdict,
+        verdict_tick: verdict.map(|_| 90),
+        first_turn: verdict.map(|_| 86),
+        choice: None,
+        seen_at: Some(40),
+        lost_at: Some(82),
+        go_at: None,
+        ticks: 100,
+        bumps: 0,
+        trace: None,
+    }
+}
+
+#[test]
+fn repeats_count_only_successes_from_the_centre_and_split_by_the_stimulus_wall() {
+    let tasks = DelayedTask::pair(Study::One);
+    let (a, b) = (&tasks[0], &tasks[1]); // a: notch left, turn right; b: the mirror
+    let r = Some(TurnDir::Right);
+    let l = Some(TurnDir::Left);
+    let mut acc = PointAcc::default();
+    // Seed 0: correct from the centre in both worlds; from -4 (towards a's notch, away
+    // from b's) it turns right in both.
+    acc.tests
+        .push((0, 0.0, [outcome(a, 0.0, r), outcome(b, 0.0, l)]));
+    acc.tests
+        .push((0, -4.0, [outcome(a, -4.0, r), outcome(b, -4.0, r)]));
+    // Seed 1: wrong from the centre in world a, no turn in b: nothing to repeat.
+    acc.tests
+        .push((1, 0.0, [outcome(a, 0.0, l), outcome(b, 0.0, None)]));
+    acc.tests
+        .push((1, -4.0, [outcome(a, -4.0, r), outcome(b, -4.0, l)]));
+    // Seed 2: right from the centre in both worlds (no memory): nothing to repeat.
+    acc.tests
+        .push((2, 0.0, [outcome(a, 0.0, r), outcome(b, 0.0, r)]));
+    acc.tests
+        .push((2, -4.0, [outcome(a, -4.0, r), outcome(b, -4.0, r)]));
+    let spec = NetSpec {
+        net: NetName::Esrn,
+        gain: Some(0.9),
+    };
+    let p = acc.point(&spec, 1, &tasks);
+    let got: Vec<(f64, bool, u32, u32)> = p
+        .repeats
+        .iter()
+        .map(|x| (x.lateral, x.towards_stimulus, x.tests, x.correct))
+        .collect();
+    // World a from -4 is towards its notch and correct; world b from -4 is away from
+    // its notch and wrong (it turned right). Seeds 1 and 2 add nothing.
+    assert_eq!(got, vec![(-4.0, false, 1, 0), (-4.0, true, 1, 1)]);
+    assert_eq!((p.tests, p.correct, p.centre_successes), (12, 7, 1));
+    // Reports written before `repeats` existed still read.
+    let mut v: serde_json::Value = serde_json::to_value(&p).unwrap();
+    v.as_object_mut().unwrap().remove("repeats");
+    v.as_object_mut().unwrap().remove("centre_successes");
+    let old: host_sim::delayed::experiment::Point = serde_json::from_value(v).unwrap();
+    assert!(old.repeats.is_empty() && old.centre_successes == 0);
 }

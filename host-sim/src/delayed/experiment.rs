@@ -389,6 +389,25 @@ pub struct LateralScore {
     pub correct: u32,
 }
 
+/// How often a success from the demonstrated start (the aisle centre) was repeated
+/// from one lateral start: the thesis' check ("successful test runs were repeated
+/// using different lateral starting points … with the exception of starting points
+/// very close to the wall containing the stimulus object, the successful behaviour
+/// was repeated").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RepeatScore {
+    /// Start offset (right of the aisle centre).
+    pub lateral: f64,
+    /// Whether the start lies towards the wall with the stimulus
+    /// ([`DelayedTask::towards_stimulus`]).
+    pub towards_stimulus: bool,
+    /// Tests from this start (in either world) by a net whose tests from the centre
+    /// were correct in both worlds.
+    pub tests: u32,
+    /// Those that were correct too.
+    pub correct: u32,
+}
+
 /// One point of a chart: a net (and gain) at one delay.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Point {
@@ -418,6 +437,15 @@ pub struct Point {
     pub same_both: u32,
     /// Per lateral start.
     pub by_lateral: Vec<LateralScore>,
+    /// Per lateral start and side, the successes from the centre repeated from it
+    /// ([`RepeatScore`]; empty when the centre was not tested). Absent in reports
+    /// written before it existed.
+    #[serde(default)]
+    pub repeats: Vec<RepeatScore>,
+    /// Nets (seeds) whose tests from the centre turned the right way in both worlds:
+    /// the successes [`Point::repeats`] repeats. Absent in older reports.
+    #[serde(default)]
+    pub centre_successes: u32,
     /// Mean over seeds of the phase-2 net's teacher-forced wrong frames / frames.
     pub train_wrong: f64,
     /// Phase-1 checks (each world's own net from the centre).
@@ -446,8 +474,8 @@ pub struct PointAcc {
 }
 
 impl PointAcc {
-    /// The point.
-    pub fn point(&self, spec: &NetSpec, delay: u32) -> Point {
+    /// The point; `tasks` are the two worlds in the order of each test pair.
+    pub fn point(&self, spec: &NetSpec, delay: u32, tasks: &[DelayedTask; 2]) -> Point {
         let mut tests = 0u32;
         let mut correct = 0u32;
         let mut no_turn = 0u32;
@@ -484,6 +512,12 @@ impl PointAcc {
             }
         }
         lat.sort_by(|a, b| a.lateral.total_cmp(&b.lateral));
+        let repeats = self.repeats(tasks);
+        let centre_successes = self
+            .tests
+            .iter()
+            .filter(|(_, l, pair)| *l == 0.0 && pair.iter().all(TestOutcome::correct))
+            .count() as u32;
         let p = binomial_p(correct, tests);
         Point {
             net: spec.net.name().to_string(),
@@ -499,6 +533,8 @@ impl PointAcc {
             pairs: self.tests.len() as u32,
             same_both: same,
             by_lateral: lat,
+            repeats,
+            centre_successes,
             train_wrong: stats::mean(&self.train_wrong).unwrap_or(0.0),
             phase1_tests: self.phase1.len() as u32,
             phase1_correct: self.phase1.iter().filter(|o| o.correct()).count() as u32,
@@ -506,6 +542,52 @@ impl PointAcc {
             choice_correct: choice,
             choice_score: score(choice, tests),
         }
+    }
+}
+
+impl PointAcc {
+    /// [`Point::repeats`]: for every seed whose tests from the centre were correct in
+    /// both worlds, its tests from the other starts, by start and world.
+    fn repeats(&self, tasks: &[DelayedTask; 2]) -> Vec<RepeatScore> {
+        let mut out: Vec<RepeatScore> = Vec::new();
+        for (seed, l, pair) in &self.tests {
+            if *l == 0.0 {
+                continue;
+            }
+            // A successful run: from the centre the net turned the right way in both
+            // worlds (one that turns the same way in both has no memory to repeat).
+            let centre_ok = self.tests.iter().any(|(s2, l2, p2)| {
+                s2 == seed && *l2 == 0.0 && p2.iter().all(TestOutcome::correct)
+            });
+            if !centre_ok {
+                continue;
+            }
+            for (w, o) in pair.iter().enumerate() {
+                let towards = tasks[w].towards_stimulus(*l);
+                let ok = u32::from(o.correct());
+                match out
+                    .iter_mut()
+                    .find(|r| r.lateral == *l && r.towards_stimulus == towards)
+                {
+                    Some(r) => {
+                        r.tests += 1;
+                        r.correct += ok;
+                    }
+                    None => out.push(RepeatScore {
+                        lateral: *l,
+                        towards_stimulus: towards,
+                        tests: 1,
+                        correct: ok,
+                    }),
+                }
+            }
+        }
+        out.sort_by(|a, b| {
+            a.lateral
+                .total_cmp(&b.lateral)
+                .then(a.towards_stimulus.cmp(&b.towards_stimulus))
+        });
+        out
     }
 }
 

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::chart::{Series, score_chart};
-use super::experiment::{ALPHA, DelayedError, NetSpec, Point, Settings, StudyReport};
+use super::experiment::{ALPHA, DelayedError, NetSpec, Point, Settings, StudyReport, binomial_p};
 use super::{study1, study2};
 use crate::report::stats;
 
@@ -376,38 +376,71 @@ fn study1_findings(m: &mut String, r: &StudyReport) {
 }
 
 fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
-    let mut lat: Vec<(f64, u32, u32)> = Vec::new();
-    for p in r.points.iter().filter(|p| p.above_chance) {
-        for l in &p.by_lateral {
-            match lat.iter_mut().find(|x| x.0 == l.lateral) {
-                Some(x) => {
-                    x.1 += l.correct;
-                    x.2 += l.tests;
+    // The thesis' check: runs that succeeded from the demonstrated start (the centre),
+    // repeated from other lateral starts — split by the start's side, because its
+    // exception is "starting points very close to the wall containing the stimulus".
+    // Summed over every point (a point without successes from the centre adds nothing).
+    let mut rows: Vec<(f64, bool, u32, u32)> = Vec::new();
+    for p in &r.points {
+        for x in &p.repeats {
+            let off = x.lateral.abs();
+            match rows
+                .iter_mut()
+                .find(|y| y.0 == off && y.1 == x.towards_stimulus)
+            {
+                Some(y) => {
+                    y.2 += x.correct;
+                    y.3 += x.tests;
                 }
-                None => lat.push((l.lateral, l.correct, l.tests)),
+                None => rows.push((off, x.towards_stimulus, x.correct, x.tests)),
             }
         }
     }
-    lat.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let text = if lat.is_empty() {
-        "no point scored above chance, so there is no success to repeat".to_string()
-    } else {
-        lat.iter()
-            .map(|(l, c, t)| format!("{l:+}: {}", pct(*c, *t)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let fr: Vec<f64> = lat
+    rows.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)));
+    let nets: u32 = r.points.iter().map(|p| p.centre_successes).sum();
+    // "Repeated" = more often correct than turning at random would be.
+    let repeated = |y: &&(f64, bool, u32, u32)| binomial_p(y.2, y.3) < ALPHA;
+    let away_ok = rows.iter().filter(|y| !y.1).all(|y| repeated(&y));
+    let any_away = rows.iter().any(|y| !y.1);
+    let max_towards = rows
         .iter()
-        .map(|(_, c, t)| f64::from(*c) / f64::from((*t).max(1)))
-        .collect();
-    let holds = fr.len() > 1 && fr.iter().all(|f| *f > 0.5);
+        .filter(|y| y.1)
+        .map(|y| y.0)
+        .fold(0.0f64, f64::max);
+    // "Very close to the wall": the largest offset towards it is excused.
+    let towards_ok = rows
+        .iter()
+        .filter(|y| y.1 && y.0 < max_towards)
+        .all(|y| repeated(&y));
+    let text = if rows.is_empty() {
+        "no net turned the right way from the centre in both worlds, so there is no success to repeat".to_string()
+    } else {
+        let part = |towards: bool| {
+            rows.iter()
+                .filter(|y| y.1 == towards)
+                .map(|y| format!("{} units: {} of {} ({})", y.0, y.2, y.3, pct(y.2, y.3)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!(
+            "of the {nets} nets that turned the right way from the centre in both worlds, tests from starts *away from* the stimulus wall turned the right \
+             way again at {}; from starts *towards* it at {}",
+            part(false),
+            part(true)
+        ) + if r.experiment == study1::NAME {
+            " (a repeat counts when it is above chance, p < 0.05; from a start away from the \
+             stimulus wall the aisle itself looks wider on the stimulus side all the way, as \
+             the notch does, so those repeats need no memory — the starts towards the wall \
+             are the test)"
+        } else {
+            " (a repeat counts when it is above chance, p < 0.05)"
+        }
+    };
     let _ = writeln!(
         m,
         "{n}. *Success was repeated from different lateral starting points, except very close to \
-         the wall with the stimulus.* Ours, fraction correct per lateral start over the points \
-         above chance: {text}. — {}\n",
-        verdict(holds, fr.iter().any(|f| *f > 0.5))
+         the wall with the stimulus.* Ours, {text}. — {}\n",
+        verdict(any_away && away_ok && towards_ok, any_away && away_ok)
     );
 }
 

@@ -148,7 +148,7 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
     let mut points = Vec::new();
     for (si, spec) in s.nets.iter().enumerate() {
         for (di, &d) in s.delays.iter().enumerate() {
-            points.push(accs[si * s.delays.len() + di].point(spec, d));
+            points.push(accs[si * s.delays.len() + di].point(spec, d, &tasks));
         }
     }
     let depth = depths(&points);

@@ -193,6 +193,20 @@ impl DelayedTask {
         }
     }
 
+    /// Whether a start `lateral` units to the right of the start pose lies towards the
+    /// wall with the stimulus (the stimulus box's centre is on that side of the start
+    /// heading); `false` for the centre (`lateral` 0). The thesis found success
+    /// repeated from lateral starts "with the exception of starting points very close
+    /// to the wall containing the stimulus object".
+    pub fn towards_stimulus(&self, lateral: f64) -> bool {
+        let s = self.world.robot.start;
+        let h = s.heading_deg.to_radians();
+        let c = self.stimulus.centre();
+        // The start heading's right-hand unit vector is (sin h, −cos h).
+        let right = (c.x - s.x) * h.sin() - (c.y - s.y) * h.cos();
+        lateral * right > 0.0
+    }
+
     /// Whether the stimulus is visible from `sim`'s current pose (module docs).
     pub fn visible(&self, sim: &Sim) -> bool {
         sim.range_beams()
@@ -351,5 +365,18 @@ mod tests {
         assert_eq!((c.turn, d.turn), (TurnDir::Right, TurnDir::Left));
         assert!(c.world.go_signal.is_some() && a.world.go_signal.is_none());
         assert!(DelayedTask::builtin("crill-lights").is_none());
+    }
+
+    #[test]
+    fn starts_towards_the_stimulus_wall_are_on_its_side() {
+        let [left, right] = DelayedTask::pair(Study::One);
+        // Notch on the left wall: starts to the left (negative) are towards it.
+        assert!(left.towards_stimulus(-4.0) && !left.towards_stimulus(4.0));
+        assert!(right.towards_stimulus(8.0) && !right.towards_stimulus(-8.0));
+        assert!(!left.towards_stimulus(0.0) && !right.towards_stimulus(0.0));
+        // Study 2: both shapes are on the left wall.
+        for t in DelayedTask::pair(Study::Two) {
+            assert!(t.towards_stimulus(-4.0) && !t.towards_stimulus(4.0));
+        }
     }
 }
