@@ -209,18 +209,8 @@ fn main() {
                 for (i, (sa, sb)) in sets[0][0].iter().zip(sets[1][0].iter()).enumerate() {
                     na.forward(&sa.x);
                     nb.forward(&sb.x);
-                    let dh = na
-                        .hidden()
-                        .iter()
-                        .zip(nb.hidden())
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0f32, f32::max);
-                    let dc = na
-                        .context()
-                        .iter()
-                        .zip(nb.context())
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0f32, f32::max);
+                    let dh = max_abs_diff(na.hidden(), nb.hidden());
+                    let dc = max_abs_diff(na.context(), nb.context());
                     if i % 10 == 0 || i + 5 >= k && i <= k {
                         line += &format!(" {i}:h{dh:.2}/c{dc:.2}");
                     }
@@ -255,4 +245,12 @@ fn main() {
         std::env::args().skip(1).collect::<Vec<_>>(),
         t0.elapsed().as_secs_f32()
     );
+}
+
+/// The largest |a_k − b_k|.
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max)
 }

@@ -512,12 +512,9 @@ impl PointAcc {
             }
         }
         lat.sort_by(|a, b| a.lateral.total_cmp(&b.lateral));
-        let repeats = self.repeats(tasks);
-        let centre_successes = self
-            .tests
-            .iter()
-            .filter(|(_, l, pair)| *l == 0.0 && pair.iter().all(TestOutcome::correct))
-            .count() as u32;
+        let successes = self.centre_successes();
+        let repeats = self.repeats(tasks, &successes);
+        let centre_successes = successes.len() as u32;
         let p = binomial_p(correct, tests);
         Point {
             net: spec.net.name().to_string(),
@@ -543,23 +540,23 @@ impl PointAcc {
             choice_score: score(choice, tests),
         }
     }
-}
 
-impl PointAcc {
-    /// [`Point::repeats`]: for every seed whose tests from the centre were correct in
-    /// both worlds, its tests from the other starts, by start and world.
-    fn repeats(&self, tasks: &[DelayedTask; 2]) -> Vec<RepeatScore> {
+    /// The seeds whose tests from the centre turned the right way in both worlds (a
+    /// net that turns the same way in both has no memory to repeat).
+    fn centre_successes(&self) -> Vec<u32> {
+        self.tests
+            .iter()
+            .filter(|(_, l, pair)| *l == 0.0 && pair.iter().all(TestOutcome::correct))
+            .map(|(seed, _, _)| *seed)
+            .collect()
+    }
+
+    /// [`Point::repeats`]: for every seed of `successes`, its tests from the other
+    /// starts, by start and world.
+    fn repeats(&self, tasks: &[DelayedTask; 2], successes: &[u32]) -> Vec<RepeatScore> {
         let mut out: Vec<RepeatScore> = Vec::new();
         for (seed, l, pair) in &self.tests {
-            if *l == 0.0 {
-                continue;
-            }
-            // A successful run: from the centre the net turned the right way in both
-            // worlds (one that turns the same way in both has no memory to repeat).
-            let centre_ok = self.tests.iter().any(|(s2, l2, p2)| {
-                s2 == seed && *l2 == 0.0 && p2.iter().all(TestOutcome::correct)
-            });
-            if !centre_ok {
+            if *l == 0.0 || !successes.contains(seed) {
                 continue;
             }
             for (w, o) in pair.iter().enumerate() {

@@ -399,8 +399,8 @@ fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
     rows.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)));
     let nets: u32 = r.points.iter().map(|p| p.centre_successes).sum();
     // "Repeated" = more often correct than turning at random would be.
-    let repeated = |y: &&(f64, bool, u32, u32)| binomial_p(y.2, y.3) < ALPHA;
-    let away_ok = rows.iter().filter(|y| !y.1).all(|y| repeated(&y));
+    let repeated = |y: &(f64, bool, u32, u32)| binomial_p(y.2, y.3) < ALPHA;
+    let away_ok = rows.iter().filter(|y| !y.1).all(repeated);
     let any_away = rows.iter().any(|y| !y.1);
     let max_towards = rows
         .iter()
@@ -411,7 +411,7 @@ fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
     let towards_ok = rows
         .iter()
         .filter(|y| y.1 && y.0 < max_towards)
-        .all(|y| repeated(&y));
+        .all(repeated);
     let text = if rows.is_empty() {
         "no net turned the right way from the centre in both worlds, so there is no success to repeat".to_string()
     } else {
