@@ -11,7 +11,9 @@
 //!   cli=1 (the initial weights of `experiment delayed-1 --seed 1`)
 //!   lats=-8,0,8 (closed-loop correct U-turns from these starts, both worlds)
 //!   approach=-8,8 cut=36 (also train on the first 36 frames of demonstrations from
-//!   these starts: the aisle before the notch)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
+//!   these starts: the aisle before the notch; cut=1000 for whole demonstrations)
+//!   recentre=1 (those demonstrations first steer back to the aisle centre)
+//!   v2=1 (each closed-loop test's verdict, first turn, sighting, bumps)  v=1 (per net: |Δh|, |Δc| between the worlds over time,
 //!   hidden states and inputs at ticks 50 and 70, decision outputs)
 //! ```
 //!
@@ -23,7 +25,10 @@ use firmware::controllers::delayed::{DelayedNet, EsrnStudy1, NetConfig};
 use firmware::nets::Net;
 use firmware::rng::Rng;
 use host_sim::delayed::study1;
+use firmware::controllers::delayed::STUDY1_INPUTS;
 use host_sim::delayed::task::{DelayedTask, Study};
+use host_sim::delayed::teacher::{Cue, TeacherConfig, teach};
+use host_sim::delayed::train::samples;
 use host_sim::delayed::train::{Phase, Phase2Start, TrainConfig, Training, train};
 
 fn main() {
@@ -81,10 +86,17 @@ fn main() {
             .map(|x| x.parse().unwrap())
             .collect();
         let cut: usize = g("cut", "36").parse().unwrap();
+        // recentre=1: those demonstrations first steer back to the aisle centre.
+        let recentre = g("recentre", "0") == "1";
         for l in &approach {
-            let extra = study1::training_sets(&tasks, delay, &[*l], 0.1, 0.9).unwrap();
-            for w in 0..2 {
-                let mut seq = extra[w][0].clone();
+            for (w, task) in tasks.iter().enumerate() {
+                let cfg = TeacherConfig {
+                    lateral: *l,
+                    recentre,
+                    ..TeacherConfig::with(Cue::Delay, delay)
+                };
+                let ds = teach(task, &[cfg]).unwrap();
+                let mut seq = samples::<STUDY1_INPUTS>(&ds, 0.1, 0.9).unwrap().remove(0);
                 seq.truncate(cut);
                 sets[w].push(seq);
             }
@@ -177,6 +189,12 @@ fn main() {
             for l in &lats {
                 for task in tasks.iter() {
                     let o = closed_test(task, *l);
+                    if g("v2", "0") == "1" {
+                        println!(
+                            "  d{delay} s{seed} {} lat {l}: verdict {:?} first {:?} seen {:?} lost {:?} bumps {} ticks {}",
+                            task.name(), o.verdict, o.first_turn, o.seen_at, o.lost_at, o.bumps, o.ticks
+                        );
+                    }
                     closed_total += 1;
                     closed_correct += usize::from(o.verdict == Some(task.turn));
                 }

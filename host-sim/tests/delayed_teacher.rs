@@ -95,3 +95,50 @@ fn impossible_demonstrations_are_refused_with_a_reason() {
     .unwrap_err();
     assert!(e.to_string().contains("never seen"), "{e}");
 }
+
+#[test]
+fn a_recentring_teacher_steers_back_to_the_aisle_centre_before_the_stimulus() {
+    use host_sim::world::robot::{STRAIGHT, TURN_LEFT, TURN_RIGHT};
+    // Left-right asymmetry of the range finders (they are symmetric about the axis).
+    let asymmetry = |r: &host_sim::world::Readings| {
+        let n = r.range.len();
+        (0..n / 2)
+            .map(|i| (r.range[i] - r.range[n - 1 - i]).abs())
+            .fold(0.0f32, f32::max)
+    };
+    for task in DelayedTask::pair(Study::One) {
+        for (lateral, towards, back) in [(4.0, TURN_LEFT, TURN_RIGHT), (-8.0, TURN_RIGHT, TURN_LEFT)] {
+            let base = TeacherConfig {
+                lateral,
+                ..TeacherConfig::default()
+            };
+            let d = demonstrate(&task, &TeacherConfig { recentre: true, ..base }).unwrap();
+            let across = (f64::abs(lateral) * std::f64::consts::SQRT_2).round() as usize;
+            let mut approach = vec![towards];
+            approach.extend(std::iter::repeat_n(STRAIGHT, across));
+            approach.push(back);
+            assert_eq!(&d.motors()[..across + 2], approach.as_slice(), "lateral {lateral}");
+            assert!(d.motors()[across + 2..d.turn_at as usize].iter().all(|m| *m == STRAIGHT));
+            // Back on the centre line (within 0.35 units) the aisle looks the same on
+            // both sides until the notch comes into view; driving straight on, it
+            // does not.
+            let straight = demonstrate(&task, &base).unwrap();
+            for t in across + 2..d.seen_at as usize {
+                let a = asymmetry(&d.frames[t].0);
+                assert!(a < 0.02, "{} lateral {lateral} tick {t}: asymmetry {a}", task.name());
+                assert!(asymmetry(&straight.frames[t].0) > 0.1, "tick {t}: straight on");
+            }
+            let o = replay(
+                &task,
+                &d.motors(),
+                &TestSpec {
+                    lateral,
+                    ..TestSpec::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(o.verdict, Some(task.turn), "lateral {lateral}: replay");
+            assert_eq!(o.bumps, 0);
+        }
+    }
+}

@@ -5,7 +5,8 @@
 //!
 //! # Script (decided)
 //! 1. From the start pose (the world's, moved `lateral` units to the right), drive
-//!    straight ahead.
+//!    straight ahead; with `recentre`, first steer back to the aisle centre
+//!    ([`TeacherConfig::recentre`]).
 //! 2. The [`Observer`] watches the stimulus; on the tick it is lost (`L`), the turn is
 //!    scheduled: with [`Cue::Delay`] (study 1) the first turn command is at tick
 //!    `L + delay`; with [`Cue::GoSignal`] (study 2) the go-signal is scheduled to flash
@@ -49,6 +50,12 @@ pub struct TeacherConfig {
     pub tail: u32,
     /// Give up (with an error) after this many ticks.
     pub max_ticks: u64,
+    /// From a lateral start, first steer back to the aisle centre (a 45° turn towards
+    /// it, `round(|lateral| · √2)` diagonal steps, a 45° turn back: within 0.35 units of
+    /// the centre), as a driver asked to keep to the centre would; `false`: drive
+    /// straight on from the start.
+    #[serde(default)]
+    pub recentre: bool,
 }
 
 impl Default for TeacherConfig {
@@ -62,6 +69,7 @@ impl Default for TeacherConfig {
             lateral_steps: 0,
             tail: 6,
             max_ticks: 400,
+            recentre: false,
         }
     }
 }
@@ -186,6 +194,20 @@ pub fn demonstrate(task: &DelayedTask, cfg: &TeacherConfig) -> Result<Demonstrat
     script.extend(std::iter::repeat_n(straight, cfg.lateral_steps as usize));
     script.extend([turn, turn]);
     script.extend(std::iter::repeat_n(straight, cfg.tail as usize));
+    // The way back to the centre line, if asked: each diagonal step moves 1/√2 across
+    // the aisle, so it ends within 1/(2√2) ≈ 0.35 units of the centre.
+    let mut approach: Vec<u8> = Vec::new();
+    let across = (cfg.lateral.abs() * std::f64::consts::SQRT_2).round() as usize;
+    if cfg.recentre && across > 0 {
+        let (towards, back) = if cfg.lateral > 0.0 {
+            (crate::world::robot::TURN_LEFT, crate::world::robot::TURN_RIGHT)
+        } else {
+            (crate::world::robot::TURN_RIGHT, crate::world::robot::TURN_LEFT)
+        };
+        approach.push(towards);
+        approach.extend(std::iter::repeat_n(straight, across));
+        approach.push(back);
+    }
     let mut frames = Vec::new();
     let mut turn_at: Option<u64> = None;
     let mut go_at = None;
@@ -219,7 +241,7 @@ pub fn demonstrate(task: &DelayedTask, cfg: &TeacherConfig) -> Result<Demonstrat
                 }
                 None => break,
             },
-            _ => straight,
+            _ => approach.get(t as usize).copied().unwrap_or(straight),
         };
         frames.push((readings, motor));
         let out = sim.step(motor);
