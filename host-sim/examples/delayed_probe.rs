@@ -21,11 +21,11 @@
 //! in both worlds the right turn output is above 0.5 and the other below (the
 //! controller would start the correct U-turn on that tick). Note the defaults here
 //! differ from the study's in `dw` and `m2` (the settings the diagnosis explores).
+use firmware::controllers::delayed::STUDY1_INPUTS;
 use firmware::controllers::delayed::{DelayedNet, EsrnStudy1, NetConfig};
 use firmware::nets::Net;
 use firmware::rng::Rng;
 use host_sim::delayed::study1;
-use firmware::controllers::delayed::STUDY1_INPUTS;
 use host_sim::delayed::task::{DelayedTask, Study};
 use host_sim::delayed::teacher::{Cue, TeacherConfig, teach};
 use host_sim::delayed::train::samples;
@@ -192,7 +192,13 @@ fn main() {
                     if g("v2", "0") == "1" {
                         println!(
                             "  d{delay} s{seed} {} lat {l}: verdict {:?} first {:?} seen {:?} lost {:?} bumps {} ticks {}",
-                            task.name(), o.verdict, o.first_turn, o.seen_at, o.lost_at, o.bumps, o.ticks
+                            task.name(),
+                            o.verdict,
+                            o.first_turn,
+                            o.seen_at,
+                            o.lost_at,
+                            o.bumps,
+                            o.ticks
                         );
                     }
                     closed_total += 1;

@@ -107,26 +107,50 @@ fn a_recentring_teacher_steers_back_to_the_aisle_centre_before_the_stimulus() {
             .fold(0.0f32, f32::max)
     };
     for task in DelayedTask::pair(Study::One) {
-        for (lateral, towards, back) in [(4.0, TURN_LEFT, TURN_RIGHT), (-8.0, TURN_RIGHT, TURN_LEFT)] {
+        for (lateral, towards, back) in
+            [(4.0, TURN_LEFT, TURN_RIGHT), (-8.0, TURN_RIGHT, TURN_LEFT)]
+        {
             let base = TeacherConfig {
                 lateral,
                 ..TeacherConfig::default()
             };
-            let d = demonstrate(&task, &TeacherConfig { recentre: true, ..base }).unwrap();
+            let d = demonstrate(
+                &task,
+                &TeacherConfig {
+                    recentre: true,
+                    ..base
+                },
+            )
+            .unwrap();
             let across = (f64::abs(lateral) * std::f64::consts::SQRT_2).round() as usize;
             let mut approach = vec![towards];
             approach.extend(std::iter::repeat_n(STRAIGHT, across));
             approach.push(back);
-            assert_eq!(&d.motors()[..across + 2], approach.as_slice(), "lateral {lateral}");
-            assert!(d.motors()[across + 2..d.turn_at as usize].iter().all(|m| *m == STRAIGHT));
+            assert_eq!(
+                &d.motors()[..across + 2],
+                approach.as_slice(),
+                "lateral {lateral}"
+            );
+            assert!(
+                d.motors()[across + 2..d.turn_at as usize]
+                    .iter()
+                    .all(|m| *m == STRAIGHT)
+            );
             // Back on the centre line (within 0.35 units) the aisle looks the same on
             // both sides until the notch comes into view; driving straight on, it
             // does not.
             let straight = demonstrate(&task, &base).unwrap();
             for t in across + 2..d.seen_at as usize {
                 let a = asymmetry(&d.frames[t].0);
-                assert!(a < 0.02, "{} lateral {lateral} tick {t}: asymmetry {a}", task.name());
-                assert!(asymmetry(&straight.frames[t].0) > 0.1, "tick {t}: straight on");
+                assert!(
+                    a < 0.02,
+                    "{} lateral {lateral} tick {t}: asymmetry {a}",
+                    task.name()
+                );
+                assert!(
+                    asymmetry(&straight.frames[t].0) > 0.1,
+                    "tick {t}: straight on"
+                );
             }
             let o = replay(
                 &task,

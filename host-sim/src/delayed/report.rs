@@ -375,50 +375,92 @@ fn study1_findings(m: &mut String, r: &StudyReport) {
     phase1_finding(m, r, 7);
 }
 
+/// One lateral offset's repeats of the centre successes, on one side of the aisle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RepeatRow {
+    /// |lateral| in units.
+    offset: f64,
+    /// Whether the starts lie towards the stimulus wall.
+    towards: bool,
+    correct: u32,
+    tests: u32,
+}
+
+impl RepeatRow {
+    /// "Repeated" = more often correct than turning at random would be.
+    fn repeated(&self) -> bool {
+        binomial_p(self.correct, self.tests) < ALPHA
+    }
+}
+
+/// The repeats of every point summed per offset and side, away-side first, by offset.
+fn repeat_rows(r: &StudyReport) -> Vec<RepeatRow> {
+    let mut rows: Vec<RepeatRow> = Vec::new();
+    for x in r.points.iter().flat_map(|p| &p.repeats) {
+        let offset = x.lateral.abs();
+        let towards = x.towards_stimulus;
+        match rows
+            .iter_mut()
+            .find(|y| y.offset == offset && y.towards == towards)
+        {
+            Some(y) => {
+                y.correct += x.correct;
+                y.tests += x.tests;
+            }
+            None => rows.push(RepeatRow {
+                offset,
+                towards,
+                correct: x.correct,
+                tests: x.tests,
+            }),
+        }
+    }
+    rows.sort_by(|a, b| {
+        a.towards
+            .cmp(&b.towards)
+            .then(a.offset.total_cmp(&b.offset))
+    });
+    rows
+}
+
+/// `(holds, partly)` for the thesis' "repeated … with the exception of starting points
+/// very close to the wall containing the stimulus": it holds when every offset away
+/// from the wall repeats and every offset towards it repeats but the largest (the
+/// "very close" one, excused); partly when only the away side repeats. No rows, or no
+/// away rows: neither.
+fn repeat_verdict(rows: &[RepeatRow]) -> (bool, bool) {
+    let any_away = rows.iter().any(|y| !y.towards);
+    let away_ok = rows.iter().filter(|y| !y.towards).all(RepeatRow::repeated);
+    let max_towards = rows
+        .iter()
+        .filter(|y| y.towards)
+        .map(|y| y.offset)
+        .fold(0.0f64, f64::max);
+    let towards_ok = rows
+        .iter()
+        .filter(|y| y.towards && y.offset < max_towards)
+        .all(RepeatRow::repeated);
+    (any_away && away_ok && towards_ok, any_away && away_ok)
+}
+
 fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
     // The thesis' check: runs that succeeded from the demonstrated start (the centre),
     // repeated from other lateral starts — split by the start's side, because its
     // exception is "starting points very close to the wall containing the stimulus".
     // Summed over every point (a point without successes from the centre adds nothing).
-    let mut rows: Vec<(f64, bool, u32, u32)> = Vec::new();
-    for p in &r.points {
-        for x in &p.repeats {
-            let off = x.lateral.abs();
-            match rows
-                .iter_mut()
-                .find(|y| y.0 == off && y.1 == x.towards_stimulus)
-            {
-                Some(y) => {
-                    y.2 += x.correct;
-                    y.3 += x.tests;
-                }
-                None => rows.push((off, x.towards_stimulus, x.correct, x.tests)),
-            }
-        }
-    }
-    rows.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)));
+    let rows = repeat_rows(r);
     let nets: u32 = r.points.iter().map(|p| p.centre_successes).sum();
-    // "Repeated" = more often correct than turning at random would be.
-    let repeated = |y: &(f64, bool, u32, u32)| binomial_p(y.2, y.3) < ALPHA;
-    let away_ok = rows.iter().filter(|y| !y.1).all(repeated);
-    let any_away = rows.iter().any(|y| !y.1);
-    let max_towards = rows
-        .iter()
-        .filter(|y| y.1)
-        .map(|y| y.0)
-        .fold(0.0f64, f64::max);
-    // "Very close to the wall": the largest offset towards it is excused.
-    let towards_ok = rows
-        .iter()
-        .filter(|y| y.1 && y.0 < max_towards)
-        .all(repeated);
+    let (holds, partly) = repeat_verdict(&rows);
     let text = if rows.is_empty() {
         "no net turned the right way from the centre in both worlds, so there is no success to repeat".to_string()
     } else {
         let part = |towards: bool| {
             rows.iter()
-                .filter(|y| y.1 == towards)
-                .map(|y| format!("{} units: {} of {} ({})", y.0, y.2, y.3, pct(y.2, y.3)))
+                .filter(|y| y.towards == towards)
+                .map(|y| {
+                    let (c, t) = (y.correct, y.tests);
+                    format!("{} units: {c} of {t} ({})", y.offset, pct(c, t))
+                })
                 .collect::<Vec<_>>()
                 .join(", ")
         };
@@ -440,7 +482,7 @@ fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
         m,
         "{n}. *Success was repeated from different lateral starting points, except very close to \
          the wall with the stimulus.* Ours, {text}. — {}\n",
-        verdict(any_away && away_ok && towards_ok, any_away && away_ok)
+        verdict(holds, partly)
     );
 }
 
@@ -793,4 +835,54 @@ fn examples(r: &StudyReport, s: &Settings, dir: &Path) -> Result<(), DelayedErro
         std::fs::write(&p, png).map_err(|e| io(&p)(e.to_string()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(offset: f64, towards: bool, correct: u32, tests: u32) -> RepeatRow {
+        RepeatRow {
+            offset,
+            towards,
+            correct,
+            tests,
+        }
+    }
+
+    #[test]
+    fn lateral_repeats_hold_when_only_the_start_nearest_the_stimulus_wall_fails() {
+        // 18 of 18 is above chance, 9 of 18 is not (p < 0.05 needs 13 of 18).
+        assert!(row(4.0, false, 13, 18).repeated());
+        assert!(!row(4.0, false, 12, 18).repeated());
+        let away = [row(4.0, false, 18, 18), row(8.0, false, 17, 18)];
+        let with = |towards: &[RepeatRow]| {
+            let mut v = away.to_vec();
+            v.extend_from_slice(towards);
+            repeat_verdict(&v)
+        };
+        // Every towards offset repeats, or all but the largest: holds.
+        assert_eq!(
+            with(&[row(4.0, true, 16, 18), row(8.0, true, 15, 18)]),
+            (true, true)
+        );
+        assert_eq!(
+            with(&[row(4.0, true, 16, 18), row(8.0, true, 2, 18)]),
+            (true, true)
+        );
+        // A single towards offset is the largest, so it is excused.
+        assert_eq!(with(&[row(4.0, true, 0, 18)]), (true, true));
+        // A nearer towards offset fails: only partly (the measured study-1 case).
+        assert_eq!(
+            with(&[row(4.0, true, 1, 18), row(8.0, true, 3, 18)]),
+            (false, true)
+        );
+        // An away offset fails: neither, whatever the towards side does.
+        let mut v = vec![row(4.0, false, 18, 18), row(8.0, false, 9, 18)];
+        v.push(row(4.0, true, 18, 18));
+        assert_eq!(repeat_verdict(&v), (false, false));
+        // Nothing to repeat, or only towards starts: neither.
+        assert_eq!(repeat_verdict(&[]), (false, false));
+        assert_eq!(repeat_verdict(&[row(4.0, true, 18, 18)]), (false, false));
+    }
 }

@@ -200,9 +200,15 @@ pub fn demonstrate(task: &DelayedTask, cfg: &TeacherConfig) -> Result<Demonstrat
     let across = (cfg.lateral.abs() * std::f64::consts::SQRT_2).round() as usize;
     if cfg.recentre && across > 0 {
         let (towards, back) = if cfg.lateral > 0.0 {
-            (crate::world::robot::TURN_LEFT, crate::world::robot::TURN_RIGHT)
+            (
+                crate::world::robot::TURN_LEFT,
+                crate::world::robot::TURN_RIGHT,
+            )
         } else {
-            (crate::world::robot::TURN_RIGHT, crate::world::robot::TURN_LEFT)
+            (
+                crate::world::robot::TURN_RIGHT,
+                crate::world::robot::TURN_LEFT,
+            )
         };
         approach.push(towards);
         approach.extend(std::iter::repeat_n(straight, across));
