@@ -147,6 +147,54 @@ fn trained_weights_drive_the_same_in_process_and_over_the_link() {
 }
 
 #[test]
+fn a_link_board_reloaded_for_each_test_runs_it_as_a_fresh_board_would() {
+    // The studies keep one link (one firmware process over shm) per job and send a new
+    // Hello and the trained state before each test: nothing of the previous test may
+    // leak into the next.
+    let tasks = DelayedTask::pair(Study::One);
+    let sets = study1::training_sets(&tasks, 2, &[0.0], 0.1, 0.9).unwrap();
+    let spec = NetSpec {
+        net: NetName::Esrn,
+        gain: Some(0.7),
+    };
+    let cfg = spec.config(0.1);
+    let nc = NetConfig::from_config(&cfg).unwrap();
+    let init = EsrnStudy1::create(&mut Rng::new(9), &nc);
+    let t = train(&init, &sets[0], &sets[1], &small()).unwrap();
+    let nets = [t.phase1[0].clone(), t.phase1[1].clone(), t.phase2.clone()];
+    let kind = spec.net.kind();
+    let first = DelayedEsrn::with_study1(&cfg, nets[0].clone()).unwrap();
+    let mut link = LinkBoard::open(TransportKind::InProc, kind, cfg, &first, 1).unwrap();
+    let mut fresh_runs = 0;
+    // Each net in each world, twice over, from two starts, on the one link.
+    for round in 0..2u64 {
+        for (k, net) in nets.iter().enumerate() {
+            for (w, task) in tasks.iter().enumerate() {
+                let test = TestSpec {
+                    decision: Some(2),
+                    lateral: if round == 0 { 0.0 } else { -4.0 },
+                    trace: true,
+                    ..TestSpec::default()
+                };
+                let ctl = DelayedEsrn::with_study1(&cfg, net.clone()).unwrap();
+                if fresh_runs > 0 {
+                    link.load(kind, cfg, &ctl, round * 16 + (k * 2 + w) as u64)
+                        .unwrap();
+                }
+                fresh_runs += 1;
+                let linked = run_test(task, &mut link, &test).unwrap();
+                let direct = run_test(task, &mut DirectBoard(ctl), &test).unwrap();
+                let at = format!("round {round} net {k} world {w}");
+                assert_eq!(outcome_bits(&direct), outcome_bits(&linked), "{at}");
+                assert_eq!(direct.verdict, linked.verdict, "{at}");
+                assert_eq!(direct.trace, linked.trace, "{at}");
+            }
+        }
+    }
+    assert_eq!(fresh_runs, 12);
+}
+
+#[test]
 fn every_net_kind_trains_and_runs_from_the_firmware_types() {
     // Study 2 layout for all four; a couple of epochs each, then one closed-loop test.
     let tasks = DelayedTask::pair(Study::Two);

@@ -123,14 +123,33 @@ impl LinkBoard {
         trained: &C,
         run_id: u64,
     ) -> Result<LinkBoard, TestError> {
-        let mut t = transport
+        let t = transport
             .open()
             .map_err(|e| TestError::Board(e.to_string()))?;
+        let mut board = LinkBoard { transport: t };
+        board.load(kind, config, trained, run_id)?;
+        Ok(board)
+    }
+
+    /// Starts the next test on the same link — the same firmware process, as one board
+    /// would: a new `Hello` (the firmware builds a fresh controller and starts again at
+    /// tick 0) and `trained`'s state restored. What it runs from then on is what a
+    /// freshly opened board would run.
+    ///
+    /// # Errors
+    /// [`TestError::Board`] naming the refusal or link failure.
+    pub fn load<C: Controller>(
+        &mut self,
+        kind: ControllerKind,
+        config: ControllerConfig,
+        trained: &C,
+        run_id: u64,
+    ) -> Result<(), TestError> {
         let hello = Hello::new(run_id, kind, config, run_id);
         let err = |e: DriverError| TestError::Board(e.to_string());
-        link::handshake(&mut t, &hello).map_err(err)?;
-        link::write_state(&mut t, &chunks_of(trained)).map_err(err)?;
-        Ok(LinkBoard { transport: t })
+        link::handshake(&mut self.transport, &hello).map_err(err)?;
+        link::write_state(&mut self.transport, &chunks_of(trained)).map_err(err)?;
+        Ok(())
     }
 }
 

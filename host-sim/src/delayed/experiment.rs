@@ -224,16 +224,45 @@ pub struct JobOutput {
     pub phase2_report: PhaseReport,
 }
 
-fn board_for<K: DelayedKind + 'static>(
+/// The board of one job's tests: the controller itself ([`BoardPath::Direct`]), or one
+/// link — over shared memory one firmware process per job, not per test — loaded anew
+/// for every test ([`LinkBoard::load`]).
+struct JobBoard<K: DelayedKind> {
     path: BoardPath,
-    ctl: Delayed<K>,
-    config: ControllerConfig,
-    run_id: u64,
-) -> Result<Box<dyn Board>, TestError> {
-    Ok(match path {
-        BoardPath::Direct => Box::new(DirectBoard(ctl)),
-        BoardPath::Link(t) => Box::new(LinkBoard::open(t, K::KIND, config, &ctl, run_id)?),
-    })
+    direct: Option<DirectBoard<Delayed<K>>>,
+    link: Option<LinkBoard>,
+}
+
+impl<K: DelayedKind + 'static> JobBoard<K> {
+    fn new(path: BoardPath) -> Self {
+        JobBoard {
+            path,
+            direct: None,
+            link: None,
+        }
+    }
+
+    /// The board, running `ctl` (configured with `config`) from tick 0.
+    fn load(
+        &mut self,
+        ctl: Delayed<K>,
+        config: ControllerConfig,
+        run_id: u64,
+    ) -> Result<&mut dyn Board, TestError> {
+        match self.path {
+            BoardPath::Direct => Ok(self.direct.insert(DirectBoard(ctl))),
+            BoardPath::Link(t) => {
+                let link = match self.link.take() {
+                    Some(mut l) => {
+                        l.load(K::KIND, config, &ctl, run_id)?;
+                        l
+                    }
+                    None => LinkBoard::open(t, K::KIND, config, &ctl, run_id)?,
+                };
+                Ok(self.link.insert(link))
+            }
+        }
+    }
 }
 
 /// Trains one net and runs its tests (see the module docs). `build` puts a trained net
@@ -249,14 +278,14 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     let init = N::create(&mut Rng::new(input.seed), &nc);
     let t = train::train(&init, input.sets[0], input.sets[1], input.train)?;
     let cfg = input.config;
+    let mut board = JobBoard::<K>::new(input.path);
     let mut tests = Vec::with_capacity(input.tests.len());
     for (i, spec) in input.tests.iter().enumerate() {
         let mut pair = Vec::with_capacity(2);
         for (w, task) in input.tasks.iter().enumerate() {
             let ctl = build(&cfg, t.phase2.clone())?;
             let run_id = input.seed ^ ((i as u64) << 8) ^ w as u64;
-            let mut board = board_for(input.path, ctl, cfg, run_id)?;
-            pair.push(run_test(task, board.as_mut(), spec)?);
+            pair.push(run_test(task, board.load(ctl, cfg, run_id)?, spec)?);
         }
         let b = pair.pop();
         let a = pair.pop();
@@ -267,8 +296,8 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     let mut p1 = Vec::with_capacity(2);
     for (w, task) in input.tasks.iter().enumerate() {
         let ctl = build(&cfg, t.phase1[w].clone())?;
-        let mut board = board_for(input.path, ctl, cfg, input.seed ^ 0xA0 ^ w as u64)?;
-        p1.push(run_test(task, board.as_mut(), &input.phase1_test)?);
+        let b = board.load(ctl, cfg, input.seed ^ 0xA0 ^ w as u64)?;
+        p1.push(run_test(task, b, &input.phase1_test)?);
     }
     let b = p1
         .pop()
