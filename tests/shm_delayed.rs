@@ -6,8 +6,9 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use integration_tests::{children_named, firmware_bin, host_sim_bin, process_gone};
-use protocol_shm::LinkConfig;
+use integration_tests::{
+    assert_firmwares_gone_and_clean, children_named, firmware_bin, host_sim_bin,
+};
 
 /// A small study 2: the four nets (one gain), one seed, two go steps, two starts.
 const ARGS: [&str; 16] = [
@@ -103,17 +104,5 @@ fn delayed_study_over_shm_equals_inproc_with_one_firmware_process_per_job() {
         "{} firmware processes for {JOBS} jobs: the link is not kept across tests",
         seen.len()
     );
-    for (pid, args) in &seen {
-        let t = Instant::now();
-        while !process_gone(*pid) {
-            assert!(
-                t.elapsed() < Duration::from_secs(10),
-                "firmware pid {pid} still runs after host-sim exited"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let (cfg, _) = LinkConfig::from_args(args.iter().cloned()).expect("firmware args");
-        let left = protocol_shm::run_resources(&cfg);
-        assert!(left.is_empty(), "run {} left {left:?}", cfg.run);
-    }
+    assert_firmwares_gone_and_clean(&seen);
 }

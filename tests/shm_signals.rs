@@ -8,7 +8,9 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use integration_tests::{children_named, firmware_bin, host_sim_bin, process_gone, signal};
+use integration_tests::{
+    assert_firmwares_gone_and_clean, children_named, firmware_bin, host_sim_bin, signal,
+};
 use protocol::{ControllerConfig, ControllerKind, Hello, MAX_FRAME, Message};
 use protocol_shm::{FRAME_CAPACITY, LinkConfig, Role, ShmError, ShmLink, WaitStrategy};
 
@@ -98,19 +100,7 @@ fn ctrl_c_stops_host_sim_and_its_firmware_and_leaves_no_shm_resources() {
         status.code().is_some(),
         "host-sim died by a signal: {status}"
     );
-    for (pid, args) in &seen {
-        let t = Instant::now();
-        while !process_gone(*pid) {
-            assert!(
-                t.elapsed() < Duration::from_secs(10),
-                "firmware pid {pid} still runs after host-sim exited"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let (cfg, _) = LinkConfig::from_args(args.iter().cloned()).expect("firmware args");
-        let left = protocol_shm::run_resources(&cfg);
-        assert!(left.is_empty(), "run {} left {left:?}", cfg.run);
-    }
+    assert_firmwares_gone_and_clean(&seen);
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -241,3 +241,73 @@ fn repeats_count_only_successes_from_the_centre_and_split_by_the_stimulus_wall()
     let old: host_sim::delayed::experiment::Point = serde_json::from_value(v).unwrap();
     assert!(old.repeats.is_empty() && old.centre_successes == 0);
 }
+
+#[test]
+fn study1_report_gives_the_centre_alone_beside_the_full_design_and_the_repeat_verdict() {
+    use host_sim::delayed::experiment::{StudyReport, depths};
+    let tasks = DelayedTask::pair(Study::One);
+    let (a, b) = (&tasks[0], &tasks[1]);
+    let (r, l) = (Some(TurnDir::Right), Some(TurnDir::Left));
+    let spec = NetSpec {
+        net: NetName::Esrn,
+        gain: Some(0.9),
+    };
+    // Six seeds, each correct from the centre in both worlds; from -4 each turns right
+    // in both worlds (correct only in a), from 4 it makes no U-turn: the full design
+    // is at chance, the centre alone is not.
+    let mut acc = PointAcc::default();
+    for seed in 0..6 {
+        acc.tests
+            .push((seed, 0.0, [outcome(a, 0.0, r), outcome(b, 0.0, l)]));
+        acc.tests
+            .push((seed, -4.0, [outcome(a, -4.0, r), outcome(b, -4.0, r)]));
+        acc.tests
+            .push((seed, 4.0, [outcome(a, 4.0, None), outcome(b, 4.0, None)]));
+    }
+    let p = acc.point(&spec, 2, &tasks);
+    assert_eq!((p.tests, p.correct), (36, 18));
+    assert!(!p.above_chance, "18 of 36: p = {}", p.p_value);
+    let mut s = Settings::study1();
+    s.nets = vec![spec];
+    s.delays = vec![2];
+    s.seeds = 6;
+    s.laterals = vec![-4.0, 0.0, 4.0];
+    let points = vec![p];
+    let report = StudyReport {
+        experiment: study1::NAME.to_string(),
+        seed: 1,
+        settings: s.record(false),
+        depth: depths(&points),
+        points,
+    };
+    let md = report::report_md(&report, &s, 1.0);
+    let f1 = md
+        .lines()
+        .find(|x| x.starts_with("1. "))
+        .expect("finding 1");
+    assert!(
+        f1.contains("0 of 1 (gain, delay) points score above chance"),
+        "{f1}"
+    );
+    assert!(
+        f1.contains("From the aisle centre alone") && f1.contains("1 of 1 points above chance"),
+        "{f1}"
+    );
+    assert!(
+        f1.contains("12 of 12 U-turns correct at delays ≤ 3"),
+        "{f1}"
+    );
+    // Finding 6: world a's -4 is towards its notch (6 of 6), world b's -4 away (0 of
+    // 6); from 4 nothing turns: the away side fails, so the verdict is neither.
+    let f6 = md
+        .lines()
+        .find(|x| x.starts_with("6. "))
+        .expect("finding 6");
+    assert!(f6.contains("of the 6 nets"), "{f6}");
+    assert!(
+        f6.contains("*away from* the stimulus wall turned the right way again at 4 units: 0 of 12"),
+        "{f6}"
+    );
+    assert!(f6.contains("*towards* it at 4 units: 6 of 12"), "{f6}");
+    assert!(!f6.contains("**holds**") && !f6.contains("partly"), "{f6}");
+}

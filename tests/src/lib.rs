@@ -165,3 +165,27 @@ pub fn trajectory_bits(r: &host_sim::link::RunResult) -> Vec<(u64, u64, u64)> {
 pub fn no_resources_left(cfg: &protocol_shm::LinkConfig) -> Vec<PathBuf> {
     protocol_shm::run_resources(cfg)
 }
+
+/// Waits (up to 10 s each) until every firmware process in `seen` (`(pid, its
+/// arguments)` as [`children_named`] gives them) has exited, then checks that its run
+/// left no shared-memory resource.
+///
+/// # Panics
+/// If one still runs after 10 s, its arguments do not name a run, or its run left
+/// resources behind.
+pub fn assert_firmwares_gone_and_clean(seen: &[(u32, Vec<String>)]) {
+    for (pid, args) in seen {
+        let t = std::time::Instant::now();
+        while !process_gone(*pid) {
+            assert!(
+                t.elapsed() < std::time::Duration::from_secs(10),
+                "firmware pid {pid} still runs after host-sim exited"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        let (cfg, _) =
+            protocol_shm::LinkConfig::from_args(args.iter().cloned()).expect("firmware args");
+        let left = protocol_shm::run_resources(&cfg);
+        assert!(left.is_empty(), "run {} left {left:?}", cfg.run);
+    }
+}

@@ -9,7 +9,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::chart::{Series, score_chart};
-use super::experiment::{ALPHA, DelayedError, NetSpec, Point, Settings, StudyReport, binomial_p};
+use super::experiment::{
+    ALPHA, DelayedError, LateralScore, NetSpec, Point, Settings, StudyReport, binomial_p, score,
+};
 use super::{study1, study2};
 use crate::report::stats;
 
@@ -268,6 +270,57 @@ fn verdict(holds: bool, partly: bool) -> &'static str {
     }
 }
 
+/// Finding 1's aside: the scores from the aisle centre alone — the start the
+/// demonstrations were driven from, and the thesis' reading of fig. 27 if its lateral
+/// starts were only the later repeats of successes (finding 6). Empty when the centre
+/// was not tested or is the only start.
+fn centre_only(r: &StudyReport) -> String {
+    let centre = |p: &Point| p.by_lateral.iter().find(|l| l.lateral == 0.0).copied();
+    let with: Vec<(&Point, LateralScore)> = r
+        .points
+        .iter()
+        .filter_map(|p| centre(p).map(|c| (p, c)))
+        .collect();
+    if with.is_empty() || with.iter().all(|(p, c)| c.tests == p.tests) {
+        return String::new();
+    }
+    let above = with
+        .iter()
+        .filter(|(_, c)| binomial_p(c.correct, c.tests) < ALPHA)
+        .count();
+    let short: Vec<&LateralScore> = with
+        .iter()
+        .filter(|(p, _)| p.delay <= 3)
+        .map(|(_, c)| c)
+        .collect();
+    let (c, t) = (
+        short.iter().map(|l| l.correct).sum::<u32>(),
+        short.iter().map(|l| l.tests).sum::<u32>(),
+    );
+    let best = with
+        .iter()
+        .max_by(|a, b| score(a.1.correct, a.1.tests).total_cmp(&score(b.1.correct, b.1.tests)))
+        .map(|(p, l)| {
+            format!(
+                "{:.2} (g={}, delay {}: {} of {})",
+                score(l.correct, l.tests),
+                gain_text(p.gain),
+                p.delay,
+                l.correct,
+                l.tests
+            )
+        })
+        .unwrap_or_default();
+    format!(
+        " From the aisle centre alone (the demonstrations' start; the thesis repeated its \
+         successes from other starts afterwards, finding 6): {above} of {} points above \
+         chance, {c} of {t} U-turns correct at delays ≤ 3 ({}), best {best}; the verdict \
+         is on the full design.",
+        with.len(),
+        pct(c, t)
+    )
+}
+
 fn study1_findings(m: &mut String, r: &StudyReport) {
     let _ = writeln!(m, "## The thesis' findings beside ours\n");
     let above: Vec<&Point> = r.points.iter().filter(|p| p.above_chance).collect();
@@ -277,7 +330,7 @@ fn study1_findings(m: &mut String, r: &StudyReport) {
         m,
         "1. *\"Clearly, this SRN has some ability to handle long-term dependencies\" over delays \
          1–20 (fig. 27).* Ours: {} of {} (gain, delay) points score above chance; at delays ≤ 3 \
-         {} of {}. Best score {:.2}. — {}\n",
+         {} of {}. Best score {:.2}.{} — {}\n",
         above.len(),
         r.points.len(),
         short_above,
@@ -286,6 +339,7 @@ fn study1_findings(m: &mut String, r: &StudyReport) {
             .iter()
             .map(|p| p.score)
             .fold(f64::NEG_INFINITY, f64::max),
+        centre_only(r),
         verdict(
             !above.is_empty() && short_above * 2 >= short.len(),
             !above.is_empty()
