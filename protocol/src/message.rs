@@ -271,6 +271,9 @@ named_enum! {
         DelayedSdm => "delayed-sdm",
         /// Delayed response: NARX net.
         DelayedNarx => "delayed-narx",
+        /// Delayed response: enhanced SRN with 16 hidden units instead of the thesis' 4
+        /// (an extension: docs/DELAYED.md, "Diagnosis" item 11).
+        DelayedEsrn16 => "delayed-esrn-16",
     }
 }
 

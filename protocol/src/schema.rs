@@ -22,7 +22,7 @@ pub const SCHEMA: &str = concat!(
     "state_words: u32, state_chunks: u16 }\n",
     "ControllerKind = enum { 0 CrillMlp, 1 CrillSrn, 2 CrillSlpFb, 3 CrillSlp, ",
     "4 CrillModal, 5 Me, 6 MergeV1, 7 MergeV2, 8 Meeden, 9 DelayedEsrn, ",
-    "10 DelayedHybrid, 11 DelayedSdm, 12 DelayedNarx }\n",
+    "10 DelayedHybrid, 11 DelayedSdm, 12 DelayedNarx, 13 DelayedEsrn16 }\n",
     "ControllerConfig = struct { eta_reward: f32, eta_punish: f32, momentum: f32, ",
     "init_weight: f32, bias: bool, learning: bool, module_training: ModuleTraining, ",
     "gate_rule: GateRule, gamma: f32, critic: CriticConfig }\n",

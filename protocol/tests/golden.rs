@@ -15,10 +15,10 @@ use protocol::*;
 const GOLDEN: [(&str, &str); 10] = [
     (
         "hello",
-        "00 01 dd ef a4 9c 0f ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 00 00 00 00 \
+        "00 01 e4 ec c1 f5 08 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 00 00 00 00 \
          cd cc cc 3d 00 01 01 00 9a 99 99 3e 00 01 00 00 80 3e 00 00 00 00 00 2a",
     ),
-    ("hello_ack", "01 01 dd ef a4 9c 0f 01 ac 02 0a"),
+    ("hello_ack", "01 01 e4 ec c1 f5 08 01 ac 02 0a"),
     (
         "sensor",
         "02 e8 07 04 01 00 00 01 04 00 00 80 3f 00 00 00 3f 00 00 80 3e 00 00 00 3e \
@@ -44,7 +44,7 @@ const GOLDEN: [(&str, &str); 10] = [
 const GOLDEN_COBS: [(&str, &str); 3] = [
     (
         "hello",
-        "01 16 01 dd ef a4 9c 0f ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 05 \
+        "01 16 01 e4 ec c1 f5 08 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 05 \
          cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 02 2a 00",
     ),
     (
@@ -72,7 +72,7 @@ fn golden_message(name: &str) -> Message {
 #[test]
 fn golden_constants_are_pinned() {
     assert_eq!(PROTOCOL_VERSION, 1);
-    assert_eq!(SCHEMA_ID, 0xf389_37dd, "SCHEMA text changed");
+    assert_eq!(SCHEMA_ID, 0x8eb0_7664, "SCHEMA text changed");
     assert_eq!(MAX_FRAME, 178);
     assert_eq!(MAX_COBS_FRAME, 180);
     assert_eq!(

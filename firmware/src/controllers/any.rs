@@ -10,8 +10,8 @@ use protocol::{ControllerConfig, ControllerKind};
 
 use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
-    DelayedEsrn, DelayedHybrid, DelayedNarx, DelayedSdm, Inputs, Me, Meeden, MergeV1, MergeV2,
-    SensorShape, StateError, Step, WeightBlock,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, Inputs, Me, Meeden,
+    MergeV1, MergeV2, SensorShape, StateError, Step, WeightBlock,
 };
 
 /// One entry of [`AnyController::FOOTPRINT`].
@@ -104,6 +104,8 @@ any_controller! {
     DelayedNarx(DelayedNarx) = ControllerKind::DelayedNarx, Some(BUDGET_BYTES);
     /// Delayed response: hybrid second-order input-state net, frozen weights (ch. 9).
     DelayedHybrid(DelayedHybrid) = ControllerKind::DelayedHybrid, Some(BUDGET_BYTES);
+    /// Delayed response: enhanced SRN with 16 hidden units, frozen weights (an extension).
+    DelayedEsrn16(DelayedEsrn16) = ControllerKind::DelayedEsrn16, Some(BUDGET_BYTES);
 }
 
 impl AnyController {

@@ -174,8 +174,10 @@ fn dense_layers<const N: usize, const M: usize>(
 }
 
 /// The enhanced SRN of each study: 8 + 4 ctx → 4 → 2 + 8 predictors (table 7) and
-/// 12 + 4 ctx → 4 → 2 + 12 predictors (study 2).
-impl<const I: usize, const P: usize> DelayedNet<I> for Esrn<I, HIDDEN, MOTOR, P> {
+/// 12 + 4 ctx → 4 → 2 + 12 predictors (study 2). Any hidden size `H` trains the same
+/// way (the studies' controllers use [`HIDDEN`]; other sizes are for experiments on
+/// the host, e.g. `host-sim/examples/delayed_probe.rs`).
+impl<const I: usize, const H: usize, const P: usize> DelayedNet<I> for Esrn<I, H, MOTOR, P> {
     const NAME: &'static str = "esrn";
 
     fn blank(cfg: &NetConfig) -> Self {
@@ -199,7 +201,7 @@ impl<const I: usize, const P: usize> DelayedNet<I> for Esrn<I, HIDDEN, MOTOR, P>
         let p = self.params();
         let bias = self.bias();
         dense_layers(&p.hidden, "input→hidden", "hidden bias", bias, f);
-        f("context→hidden", HIDDEN, HIDDEN, p.context.as_flattened());
+        f("context→hidden", H, H, p.context.as_flattened());
         dense_layers(&p.output, "hidden→motor", "motor bias", bias, f);
         dense_layers(&p.predictor, "hidden→predictor", "predictor bias", bias, f);
     }
@@ -347,6 +349,22 @@ impl DelayedKind for EsrnKind {
     type Study2 = Esrn<STUDY2_INPUTS, HIDDEN, MOTOR, STUDY2_INPUTS>;
 }
 
+/// Hidden units of the wide enhanced SRN ([`Esrn16Kind`]).
+pub const WIDE_HIDDEN: usize = 16;
+
+/// [`DelayedKind`] of the enhanced SRN with [`WIDE_HIDDEN`] hidden (and context) units
+/// instead of the thesis' [`HIDDEN`]: 8 + 16 ctx → 16 → 2 + 8 predictors (study 1),
+/// 12 + 16 ctx → 16 → 2 + 12 (study 2). Not the thesis' net: an extension for the
+/// lateral-start question (docs/DELAYED.md, "Diagnosis" item 11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Esrn16Kind;
+
+impl DelayedKind for Esrn16Kind {
+    const KIND: ControllerKind = ControllerKind::DelayedEsrn16;
+    type Study1 = Esrn<STUDY1_INPUTS, WIDE_HIDDEN, MOTOR, STUDY1_INPUTS>;
+    type Study2 = Esrn<STUDY2_INPUTS, WIDE_HIDDEN, MOTOR, STUDY2_INPUTS>;
+}
+
 /// [`DelayedKind`] of the NARX net (table 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NarxKind;
@@ -401,6 +419,8 @@ pub struct Delayed<K: DelayedKind> {
 
 /// The enhanced-SRN controller (`delayed-esrn`).
 pub type DelayedEsrn = Delayed<EsrnKind>;
+/// The wide enhanced-SRN controller (`delayed-esrn-16`, [`Esrn16Kind`]).
+pub type DelayedEsrn16 = Delayed<Esrn16Kind>;
 /// The NARX controller (`delayed-narx`).
 pub type DelayedNarx = Delayed<NarxKind>;
 /// The simple-dynamic-memory controller (`delayed-sdm`).

@@ -38,7 +38,7 @@ use core::fmt;
 
 pub use any::AnyController;
 pub use crill::{Crill, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn};
-pub use delayed::{DelayedEsrn, DelayedHybrid, DelayedNarx, DelayedSdm};
+pub use delayed::{DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm};
 pub use inputs::{Inputs, SensorShape, ShapeError};
 pub use meeden::Meeden;
 pub use mixture::{Me, MergeV1, MergeV2, Mixture};

@@ -239,7 +239,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     }
     let gains: Vec<f32> = d.gains.clone().unwrap_or_else(|| GAINS.to_vec());
     let default_nets: Vec<NetName> = if study2 {
-        NetName::ALL.to_vec()
+        NetName::THESIS.to_vec()
     } else {
         vec![NetName::Esrn]
     };
@@ -250,7 +250,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
             for n in v {
                 let net = NetName::from_name(n).ok_or_else(|| {
                     u(format!(
-                        "--variants: `{n}` is not a net (esrn, hybrid, sdm, narx)"
+                        "--variants: `{n}` is not a net (esrn, hybrid, sdm, narx, esrn-16)"
                     ))
                 })?;
                 if !out.contains(&net) {

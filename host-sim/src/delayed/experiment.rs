@@ -41,20 +41,39 @@ pub enum NetName {
     Sdm,
     /// NARX with 3 output delay lines (table 10).
     Narx,
+    /// Enhanced SRN with 16 hidden units instead of 4 (an extension, not the thesis';
+    /// docs/DELAYED.md, "Diagnosis" item 11).
+    #[serde(rename = "esrn-16")]
+    Esrn16,
 }
 
 impl NetName {
-    /// Every net, in report order.
-    pub const ALL: [NetName; 4] = [NetName::Esrn, NetName::Hybrid, NetName::Sdm, NetName::Narx];
+    /// The thesis' four nets, in report order (study 2's default).
+    pub const THESIS: [NetName; 4] = [NetName::Esrn, NetName::Hybrid, NetName::Sdm, NetName::Narx];
 
-    /// `esrn`, `hybrid`, `sdm`, `narx`.
+    /// Every net, in report order: the thesis' four, then the extension.
+    pub const ALL: [NetName; 5] = [
+        NetName::Esrn,
+        NetName::Hybrid,
+        NetName::Sdm,
+        NetName::Narx,
+        NetName::Esrn16,
+    ];
+
+    /// `esrn`, `hybrid`, `sdm`, `narx`, `esrn-16`.
     pub fn name(self) -> &'static str {
         match self {
             NetName::Esrn => "esrn",
             NetName::Hybrid => "hybrid",
             NetName::Sdm => "sdm",
             NetName::Narx => "narx",
+            NetName::Esrn16 => "esrn-16",
         }
+    }
+
+    /// Whether it is one of the thesis' nets (not an extension).
+    pub fn is_thesis(self) -> bool {
+        NetName::THESIS.contains(&self)
     }
 
     /// The net called `s`.
@@ -69,12 +88,13 @@ impl NetName {
             NetName::Hybrid => ControllerKind::DelayedHybrid,
             NetName::Sdm => ControllerKind::DelayedSdm,
             NetName::Narx => ControllerKind::DelayedNarx,
+            NetName::Esrn16 => ControllerKind::DelayedEsrn16,
         }
     }
 
     /// Whether the net has a context gain γ.
     pub fn has_gain(self) -> bool {
-        self == NetName::Esrn
+        matches!(self, NetName::Esrn | NetName::Esrn16)
     }
 
     /// Whether this build's firmware offers the net.

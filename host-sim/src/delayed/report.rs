@@ -10,7 +10,8 @@ use std::path::Path;
 
 use super::chart::{Series, score_chart};
 use super::experiment::{
-    ALPHA, DelayedError, LateralScore, NetSpec, Point, Settings, StudyReport, binomial_p, score,
+    ALPHA, DelayedError, LateralScore, NetName, NetSpec, Point, Settings, StudyReport, binomial_p,
+    score,
 };
 use super::{study1, study2};
 use crate::report::stats;
@@ -574,7 +575,12 @@ fn mean_score(r: &StudyReport, net: &str, gain: Option<f32>, skip: Option<u32>) 
 fn study2_findings(m: &mut String, r: &StudyReport) {
     let _ = writeln!(m, "## The thesis' findings beside ours\n");
     let td = r.settings.train_delay;
-    let ks = keys(r);
+    // The thesis' findings are about its nets: an extension's points (esrn-16) are in
+    // the table and charts, not here.
+    let ks: Vec<(String, Option<f32>)> = keys(r)
+        .into_iter()
+        .filter(|(n, _)| NetName::from_name(n).is_none_or(NetName::is_thesis))
+        .collect();
     let mut general = Vec::new();
     for (net, gain) in &ks {
         let n_above = r

@@ -18,7 +18,7 @@ use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
 use super::train::{Sequences, samples};
 use firmware::controllers::delayed::{
-    DelayedEsrn, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY1_INPUTS,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY1_INPUTS,
 };
 
 /// The experiment's name.
@@ -64,6 +64,7 @@ pub fn dispatch(
         NetName::Esrn => run_job(input, DelayedEsrn::with_study1),
         NetName::Sdm => run_job(input, DelayedSdm::with_study1),
         NetName::Narx => run_job(input, DelayedNarx::with_study1),
+        NetName::Esrn16 => run_job(input, DelayedEsrn16::with_study1),
         NetName::Hybrid => run_job(input, DelayedHybrid::with_study1),
     }
 }

@@ -16,7 +16,7 @@ use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
 use super::train::{Sequences, samples};
 use firmware::controllers::delayed::{
-    DelayedEsrn, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY2_INPUTS,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY2_INPUTS,
 };
 
 /// The experiment's name.
@@ -62,6 +62,7 @@ pub fn dispatch(
         NetName::Esrn => run_job(input, DelayedEsrn::with_study2),
         NetName::Sdm => run_job(input, DelayedSdm::with_study2),
         NetName::Narx => run_job(input, DelayedNarx::with_study2),
+        NetName::Esrn16 => run_job(input, DelayedEsrn16::with_study2),
         NetName::Hybrid => run_job(input, DelayedHybrid::with_study2),
     }
 }

@@ -530,7 +530,7 @@ macro_rules! unrolling {
 }
 
 unrolling!(
-    Esrn<I, HIDDEN, MOTOR, P> => [const I: usize, const P: usize],
+    Esrn<I, H, MOTOR, P> => [const I: usize, const H: usize, const P: usize],
     Narx<I, NARX_DELAYS, HIDDEN, MOTOR> => [const I: usize],
     Sdm<I, MOTOR> => [const I: usize],
 );
