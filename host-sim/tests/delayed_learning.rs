@@ -201,3 +201,60 @@ fn memory_recipe_remembers_the_notch_at_delay_1_from_the_centre() {
         memory.correct
     );
 }
+
+/// Diagnosis item 11 (docs/DELAYED.md), guarded: trained with the `memory` recipe on
+/// demonstrations from every test start (−8 … 8), the 16-hidden enhanced SRN
+/// (`esrn-16`) makes the correct U-turn at delay 1 from every start in both worlds in
+/// nearly every test, including the starts towards the stimulus wall; the thesis'
+/// 4-hidden net trained the same way stays at chance. This guards the measured effect
+/// of the hidden size at two seeds, not a general success rate.
+#[test]
+fn sixteen_hidden_units_remember_the_notch_from_every_lateral_start_where_four_do_not() {
+    use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Settings};
+    use host_sim::delayed::train::Recipe;
+    let run = |net: NetName| {
+        let s = Settings {
+            nets: vec![NetSpec {
+                net,
+                gain: Some(0.9),
+            }],
+            delays: vec![1],
+            seeds: 2,
+            train_laterals: vec![-8.0, -4.0, 0.0, 4.0, 8.0],
+            path: BoardPath::Direct,
+            progress: false,
+            recipe: Recipe::Memory,
+            train: Recipe::Memory.config(),
+            ..Settings::study1()
+        };
+        let r = study1::run(&s).expect("study 1 runs");
+        assert_eq!(r.points.len(), 1);
+        r.points[0].clone()
+    };
+    let wide = run(NetName::Esrn16);
+    assert_eq!(wide.tests, 20, "2 seeds × 5 starts × 2 worlds");
+    let towards: u32 = wide
+        .repeats
+        .iter()
+        .filter(|x| x.towards_stimulus)
+        .map(|x| x.correct)
+        .sum();
+    assert!(
+        wide.correct >= 18 && wide.above_chance,
+        "esrn-16: {} of 20 correct (p {}), by start {:?}",
+        wide.correct,
+        wide.p_value,
+        wide.by_lateral
+    );
+    assert!(
+        towards >= 7,
+        "esrn-16 from starts towards the stimulus wall: {towards} of 8"
+    );
+    let thesis = run(NetName::Esrn);
+    assert!(
+        thesis.correct + 6 <= wide.correct,
+        "esrn (4 hidden) {} vs esrn-16 {} of 20",
+        thesis.correct,
+        wide.correct
+    );
+}

@@ -2,7 +2,8 @@
 //! the trained weights drive the controller the same way in-process and over the link.
 
 use firmware::controllers::delayed::{
-    DelayedEsrn, DelayedHybrid, DelayedNarx, DelayedNet, DelayedSdm, EsrnStudy1, NetConfig,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedNet, DelayedSdm, EsrnStudy1,
+    NetConfig,
 };
 use firmware::controllers::{AnyController, Controller};
 use firmware::nets::Net;
@@ -228,10 +229,8 @@ fn every_net_kind_trains_and_runs_from_the_firmware_types() {
             assert_eq!(t.phase2_report.skipped, 0, $name);
             let ctl = <$ctl>::with_study2(&cfg, t.phase2).unwrap();
             assert_eq!(ctl.state_bytes(), <$ctl>::STATE_BYTES);
-            assert!(
-                <$ctl>::STATE_BYTES <= firmware::controllers::BUDGET_BYTES,
-                $name
-            );
+            let budget = AnyController::footprint(ctl.kind()).and_then(|f| f.budget_bytes);
+            assert!(budget.is_some_and(|b| <$ctl>::STATE_BYTES <= b), $name);
             let o = run_test(&tasks[0], &mut DirectBoard(ctl), &spec).unwrap();
             assert!(o.ticks > 0 && o.ticks <= 150, $name);
         }};
@@ -251,7 +250,11 @@ fn every_net_kind_trains_and_runs_from_the_firmware_types() {
     impl HasNet for DelayedHybrid {
         type N = firmware::nets::Hybrid<12, 4, 2>;
     }
+    impl HasNet for DelayedEsrn16 {
+        type N = firmware::nets::Esrn<12, 16, 2, 12>;
+    }
     check!(DelayedEsrn, "esrn");
+    check!(DelayedEsrn16, "esrn-16");
     check!(DelayedSdm, "sdm");
     check!(DelayedNarx, "narx");
     check!(DelayedHybrid, "hybrid");

@@ -19,7 +19,8 @@
 //!   the line is opt-in so that runs spawned by experiments keep stderr quiet).
 //!
 //! **Stack.** The link and the controller live on one thread with a fixed
-//! [`CONTROL_STACK`]-byte (64 KiB) stack (`ShmLink` is not `Send`: it must be opened on
+//! [`CONTROL_STACK`]-byte (64 KiB) stack (the control loop's own state, 3 KiB, is boxed
+//! once at start-up so it does not take from it) (`ShmLink` is not `Send`: it must be opened on
 //! the thread that uses it); the main thread only parses arguments, starts that thread
 //! and prints the outcome. Every frame — receive, the control loop's handling, the
 //! reply — runs on those 64 KiB. Four rare calls into iceoryx2 need far more (opening
@@ -337,7 +338,10 @@ fn control(args: Args, tags: Tags) -> Outcome {
         steady_from: None,
         report: None,
     };
-    let mut control: ControlLoop<AnyController> = ControlLoop::new();
+    // Boxed once at start-up: the control loop's 3 KiB (AnyController, the size of its
+    // largest kind) stay off the 64 KiB stack that iceoryx2's deepest per-frame path
+    // (a send that connects a new subscriber) also needs.
+    let mut control: Box<ControlLoop<AnyController>> = Box::new(ControlLoop::new());
     let exit = control.run(&mut board);
     board.close_report();
     let heap = board.report.unwrap_or_default();

@@ -11,7 +11,7 @@ use protocol::{ControllerConfig, ControllerKind};
 use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
     DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, Inputs, Me, Meeden,
-    MergeV1, MergeV2, SensorShape, StateError, Step, WeightBlock,
+    MergeV1, MergeV2, SensorShape, StateError, Step, WIDE_BUDGET_BYTES, WeightBlock,
 };
 
 /// One entry of [`AnyController::FOOTPRINT`].
@@ -23,7 +23,8 @@ pub struct Footprint {
     pub state_bytes: usize,
     /// Checkpoint words.
     pub state_words: u32,
-    /// The budget it is held to (`Some(2048)` for every ch. 6/7 controller).
+    /// The budget it is held to (`Some(2048)` for every ch. 6/7 controller and the
+    /// thesis' delayed nets, `Some(4096)` for the wide enhanced SRN).
     pub budget_bytes: Option<usize>,
 }
 
@@ -32,7 +33,9 @@ macro_rules! any_controller {
         /// Every controller kind this firmware offers (see the module docs).
         ///
         /// Held by value (no heap): its size is that of the largest controller plus a
-        /// tag, well within the ch. 6/7 budget plus a word.
+        /// tag — the wide enhanced SRN's (an extension, [`WIDE_BUDGET_BYTES`]); of the
+        /// thesis' controllers the largest is the hybrid net, within the ch. 6/7
+        /// budget.
         #[derive(Debug, Clone, PartialEq)]
         #[allow(clippy::large_enum_variant)] // No heap on the board: the largest variant is the point.
         pub enum AnyController {
@@ -105,7 +108,7 @@ any_controller! {
     /// Delayed response: hybrid second-order input-state net, frozen weights (ch. 9).
     DelayedHybrid(DelayedHybrid) = ControllerKind::DelayedHybrid, Some(BUDGET_BYTES);
     /// Delayed response: enhanced SRN with 16 hidden units, frozen weights (an extension).
-    DelayedEsrn16(DelayedEsrn16) = ControllerKind::DelayedEsrn16, Some(BUDGET_BYTES);
+    DelayedEsrn16(DelayedEsrn16) = ControllerKind::DelayedEsrn16, Some(WIDE_BUDGET_BYTES);
 }
 
 impl AnyController {

@@ -428,13 +428,15 @@ pub type DelayedSdm = Delayed<SdmKind>;
 /// The hybrid second-order controller (`delayed-hybrid`).
 pub type DelayedHybrid = Delayed<HybridKind>;
 
-// Every delayed controller fits the board's state budget.
+// Every delayed controller of the thesis fits the board's state budget; the wide
+// enhanced SRN (an extension) its own.
 const _: () = {
-    use crate::controllers::BUDGET_BYTES;
+    use crate::controllers::{BUDGET_BYTES, WIDE_BUDGET_BYTES};
     assert!(DelayedEsrn::STATE_BYTES <= BUDGET_BYTES);
     assert!(DelayedNarx::STATE_BYTES <= BUDGET_BYTES);
     assert!(DelayedSdm::STATE_BYTES <= BUDGET_BYTES);
     assert!(DelayedHybrid::STATE_BYTES <= BUDGET_BYTES);
+    assert!(DelayedEsrn16::STATE_BYTES <= WIDE_BUDGET_BYTES);
 };
 
 const fn max(a: usize, b: usize) -> usize {

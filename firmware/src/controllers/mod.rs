@@ -54,6 +54,11 @@ use crate::learning::crbp;
 /// `size_of` of the controller, i.e. everything a board holds in RAM for it.
 pub const BUDGET_BYTES: usize = 2048;
 
+/// State budget of the wide enhanced SRN (`delayed-esrn-16`, an extension beyond the
+/// thesis' nets): its 16 hidden and context units need 3,084 bytes. A board that
+/// offers it holds an [`AnyController`] of that size (without it, 1,824).
+pub const WIDE_BUDGET_BYTES: usize = 4096;
+
 /// What one tick returns.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Step {
