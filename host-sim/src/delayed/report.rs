@@ -719,7 +719,8 @@ fn common_notes(m: &mut String, r: &StudyReport) {
          documented in docs/WORLD-FORMAT.md and docs/DELAYED.md. The numbers of fig. 27 / 29 \
          are lost too, so only the shape of the findings can be compared."
     );
-    if r.experiment == study1::NAME {
+    // Said only where it explains what happened: many tests without a U-turn.
+    if r.experiment == study1::NAME && no_turn * 4 > tests {
         let _ = writeln!(
             m,
             "- Study 1 has no go-signal: the net must time the first turn itself, d steps after \
