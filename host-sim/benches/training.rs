@@ -7,7 +7,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use firmware::controllers::delayed::{
-    DelayedKind, EsrnKind, HybridKind, NarxKind, NetConfig, SdmKind,
+    DelayedKind, Esrn16Kind, EsrnKind, HybridKind, NarxKind, NetConfig, SdmKind,
 };
 use firmware::learning::Momentum;
 use firmware::nets::Net;
@@ -71,6 +71,11 @@ fn training(c: &mut Criterion) {
     bench_net::<12, <HybridKind as DelayedKind>::Study2>(c, "hybrid study 2", &s2);
     bench_net::<12, <SdmKind as DelayedKind>::Study2>(c, "sdm study 2", &s2);
     bench_net::<12, <NarxKind as DelayedKind>::Study2>(c, "narx study 2", &s2);
+    bench_net::<8, <Esrn16Kind as DelayedKind>::Study1>(
+        c,
+        "esrn-16 study 1 (8+16 -> 16 -> 2+8)",
+        &s1,
+    );
 }
 
 criterion_group!(benches, training);
