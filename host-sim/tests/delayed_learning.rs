@@ -5,8 +5,10 @@
 use firmware::controllers::delayed::{DelayedNet, EsrnStudy1, NetConfig};
 use firmware::nets::Net;
 use firmware::rng::Rng;
+use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Point, Settings};
 use host_sim::delayed::study1;
 use host_sim::delayed::task::{DelayedTask, Study};
+use host_sim::delayed::train::Recipe;
 use host_sim::delayed::train::{Phase, Sequences, TrainConfig, Training, decision_frames, train};
 
 fn sets(delay: u32) -> [Sequences<8>; 2] {
@@ -158,33 +160,42 @@ fn bptt_carries_the_stimulus_to_the_decision_frame_where_elman_does_not() {
     );
 }
 
+/// The one point of a study-1 run of `net` at γ 0.9 and delay 1, trained with `recipe`
+/// on demonstrations from `train_laterals`, tested from `laterals` (direct boards).
+fn delay1_point(
+    net: NetName,
+    recipe: Recipe,
+    seeds: u32,
+    laterals: &[f64],
+    train_laterals: &[f64],
+) -> Point {
+    let s = Settings {
+        nets: vec![NetSpec {
+            net,
+            gain: Some(0.9),
+        }],
+        delays: vec![1],
+        seeds,
+        laterals: laterals.to_vec(),
+        train_laterals: train_laterals.to_vec(),
+        path: BoardPath::Direct,
+        progress: false,
+        recipe,
+        train: recipe.config(),
+        ..Settings::study1()
+    };
+    let r = study1::run(&s).expect("study 1 runs");
+    assert_eq!(r.points.len(), 1);
+    r.points[0].clone()
+}
+
 /// The `memory` recipe (docs/DELAYED.md, "Recipes"), guarded: enhanced SRNs at γ = 0.9
 /// trained for delay 1 and tested closed-loop from the aisle centre (6 seeds × 2
 /// worlds) make the correct U-turn in nearly every test, where the same nets trained
 /// with the thesis' phase-2 settings do not.
 #[test]
 fn memory_recipe_remembers_the_notch_at_delay_1_from_the_centre() {
-    use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Settings};
-    use host_sim::delayed::train::Recipe;
-    let run = |recipe: Recipe| {
-        let s = Settings {
-            nets: vec![NetSpec {
-                net: NetName::Esrn,
-                gain: Some(0.9),
-            }],
-            delays: vec![1],
-            seeds: 6,
-            laterals: vec![0.0],
-            path: BoardPath::Direct,
-            progress: false,
-            recipe,
-            train: recipe.config(),
-            ..Settings::study1()
-        };
-        let r = study1::run(&s).expect("study 1 runs");
-        assert_eq!(r.points.len(), 1);
-        r.points[0].clone()
-    };
+    let run = |recipe: Recipe| delay1_point(NetName::Esrn, recipe, 6, &[0.0], &[0.0]);
     let memory = run(Recipe::Memory);
     assert_eq!(memory.tests, 12);
     assert!(
@@ -210,27 +221,8 @@ fn memory_recipe_remembers_the_notch_at_delay_1_from_the_centre() {
 /// of the hidden size at two seeds, not a general success rate.
 #[test]
 fn sixteen_hidden_units_remember_the_notch_from_every_lateral_start_where_four_do_not() {
-    use host_sim::delayed::experiment::{BoardPath, NetName, NetSpec, Settings};
-    use host_sim::delayed::train::Recipe;
-    let run = |net: NetName| {
-        let s = Settings {
-            nets: vec![NetSpec {
-                net,
-                gain: Some(0.9),
-            }],
-            delays: vec![1],
-            seeds: 2,
-            train_laterals: vec![-8.0, -4.0, 0.0, 4.0, 8.0],
-            path: BoardPath::Direct,
-            progress: false,
-            recipe: Recipe::Memory,
-            train: Recipe::Memory.config(),
-            ..Settings::study1()
-        };
-        let r = study1::run(&s).expect("study 1 runs");
-        assert_eq!(r.points.len(), 1);
-        r.points[0].clone()
-    };
+    let starts = [-8.0, -4.0, 0.0, 4.0, 8.0];
+    let run = |net: NetName| delay1_point(net, Recipe::Memory, 2, &starts, &starts);
     let wide = run(NetName::Esrn16);
     assert_eq!(wide.tests, 20, "2 seeds × 5 starts × 2 worlds");
     let towards: u32 = wide
