@@ -80,11 +80,7 @@ fn main() {
         let mut sets = study1::training_sets(&tasks, delay, &[0.0], 0.1, 0.9).unwrap();
         // approach=-8,8 cut=36: also train on the first `cut` frames (before the notch
         // comes into view) of demonstrations from those lateral starts.
-        let approach: Vec<f64> = g("approach", "")
-            .split(',')
-            .filter(|x| !x.is_empty())
-            .map(|x| x.parse().unwrap())
-            .collect();
+        let approach: Vec<f64> = numbers(&g("approach", ""));
         let cut: usize = g("cut", "36").parse().unwrap();
         // recentre=1: those demonstrations first steer back to the aisle centre.
         let recentre = g("recentre", "0") == "1";
@@ -101,11 +97,7 @@ fn main() {
                 sets[w].push(seq);
             }
         }
-        let lats: Vec<f64> = g("lats", "")
-            .split(',')
-            .filter(|x| !x.is_empty())
-            .map(|x| x.parse().unwrap())
-            .collect();
+        let lats: Vec<f64> = numbers(&g("lats", ""));
         for seed in first..first + seeds {
             let nc = NetConfig {
                 init_weight: cfg.init_weight,
@@ -202,7 +194,7 @@ fn main() {
                         );
                     }
                     closed_total += 1;
-                    closed_correct += usize::from(o.verdict == Some(task.turn));
+                    closed_correct += usize::from(o.correct());
                 }
             }
             if g("closed", "0") == "1" {
@@ -269,6 +261,14 @@ fn main() {
         std::env::args().skip(1).collect::<Vec<_>>(),
         t0.elapsed().as_secs_f32()
     );
+}
+
+/// A comma-separated list of numbers (empty: none).
+fn numbers(s: &str) -> Vec<f64> {
+    s.split(',')
+        .filter(|x| !x.is_empty())
+        .map(|x| x.parse().expect("a list of numbers"))
+        .collect()
 }
 
 /// The largest |a_k − b_k|.

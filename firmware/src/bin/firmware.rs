@@ -19,9 +19,9 @@
 //!   the line is opt-in so that runs spawned by experiments keep stderr quiet).
 //!
 //! **Stack.** The link and the controller live on one thread with a fixed
-//! [`CONTROL_STACK`]-byte (64 KiB) stack (the control loop's own state, 3 KiB, is boxed
-//! once at start-up so it does not take from it) (`ShmLink` is not `Send`: it must be opened on
-//! the thread that uses it); the main thread only parses arguments, starts that thread
+//! [`CONTROL_STACK`]-byte (64 KiB) stack (`ShmLink` is not `Send`: it must be opened on
+//! the thread that uses it; the control loop's own 3 KiB are boxed once at start-up so
+//! they do not take from that stack); the main thread only parses arguments, starts that thread
 //! and prints the outcome. Every frame — receive, the control loop's handling, the
 //! reply — runs on those 64 KiB. Four rare calls into iceoryx2 need far more (opening
 //! the node, services and ports overflows 64 KiB: iceoryx2 keeps its config and paths

@@ -175,8 +175,8 @@ fn dense_layers<const N: usize, const M: usize>(
 
 /// The enhanced SRN of each study: 8 + 4 ctx → 4 → 2 + 8 predictors (table 7) and
 /// 12 + 4 ctx → 4 → 2 + 12 predictors (study 2). Any hidden size `H` trains the same
-/// way (the studies' controllers use [`HIDDEN`]; other sizes are for experiments on
-/// the host, e.g. `host-sim/examples/delayed_probe.rs`).
+/// way: the thesis' controller uses [`HIDDEN`], [`Esrn16Kind`] [`WIDE_HIDDEN`], and
+/// `host-sim/examples/delayed_capacity.rs` tries others.
 impl<const I: usize, const H: usize, const P: usize> DelayedNet<I> for Esrn<I, H, MOTOR, P> {
     const NAME: &'static str = "esrn";
 

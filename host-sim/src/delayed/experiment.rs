@@ -247,18 +247,18 @@ pub struct JobOutput {
 /// The board of one job's tests: the controller itself ([`BoardPath::Direct`]), or one
 /// link — over shared memory one firmware process per job, not per test — loaded anew
 /// for every test ([`LinkBoard::load`]).
-struct JobBoard<K: DelayedKind> {
-    path: BoardPath,
-    direct: Option<DirectBoard<Delayed<K>>>,
-    link: Option<LinkBoard>,
+enum JobBoard<K: DelayedKind> {
+    /// The current test's controller.
+    Direct(Option<DirectBoard<Delayed<K>>>),
+    /// The transport, and the link once the first test opened it.
+    Link(TransportKind, Option<LinkBoard>),
 }
 
 impl<K: DelayedKind + 'static> JobBoard<K> {
     fn new(path: BoardPath) -> Self {
-        JobBoard {
-            path,
-            direct: None,
-            link: None,
+        match path {
+            BoardPath::Direct => JobBoard::Direct(None),
+            BoardPath::Link(t) => JobBoard::Link(t, None),
         }
     }
 
@@ -269,17 +269,17 @@ impl<K: DelayedKind + 'static> JobBoard<K> {
         config: ControllerConfig,
         run_id: u64,
     ) -> Result<&mut dyn Board, TestError> {
-        match self.path {
-            BoardPath::Direct => Ok(self.direct.insert(DirectBoard(ctl))),
-            BoardPath::Link(t) => {
-                let link = match self.link.take() {
+        match self {
+            JobBoard::Direct(slot) => Ok(slot.insert(DirectBoard(ctl))),
+            JobBoard::Link(t, slot) => {
+                let link = match slot.take() {
                     Some(mut l) => {
                         l.load(K::KIND, config, &ctl, run_id)?;
                         l
                     }
-                    None => LinkBoard::open(t, K::KIND, config, &ctl, run_id)?,
+                    None => LinkBoard::open(*t, K::KIND, config, &ctl, run_id)?,
                 };
-                Ok(self.link.insert(link))
+                Ok(slot.insert(link))
             }
         }
     }
@@ -457,6 +457,39 @@ pub struct RepeatScore {
     pub correct: u32,
 }
 
+impl RepeatScore {
+    /// Adds `tests` / `correct` to the row of (`lateral`, `towards_stimulus`) in `rows`,
+    /// starting it if missing.
+    pub fn add_to(
+        rows: &mut Vec<RepeatScore>,
+        lateral: f64,
+        towards_stimulus: bool,
+        tests: u32,
+        correct: u32,
+    ) {
+        match rows
+            .iter_mut()
+            .find(|r| r.lateral == lateral && r.towards_stimulus == towards_stimulus)
+        {
+            Some(r) => {
+                r.tests += tests;
+                r.correct += correct;
+            }
+            None => rows.push(RepeatScore {
+                lateral,
+                towards_stimulus,
+                tests,
+                correct,
+            }),
+        }
+    }
+
+    /// "Repeated": more often correct than turning at random would be (p < [`ALPHA`]).
+    pub fn repeated(&self) -> bool {
+        binomial_p(self.correct, self.tests) < ALPHA
+    }
+}
+
 /// One point of a chart: a net (and gain) at one delay.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Point {
@@ -608,24 +641,9 @@ impl PointAcc {
             if *l == 0.0 || !successes.contains(seed) {
                 continue;
             }
-            for (w, o) in pair.iter().enumerate() {
-                let towards = tasks[w].towards_stimulus(*l);
-                let ok = u32::from(o.correct());
-                match out
-                    .iter_mut()
-                    .find(|r| r.lateral == *l && r.towards_stimulus == towards)
-                {
-                    Some(r) => {
-                        r.tests += 1;
-                        r.correct += ok;
-                    }
-                    None => out.push(RepeatScore {
-                        lateral: *l,
-                        towards_stimulus: towards,
-                        tests: 1,
-                        correct: ok,
-                    }),
-                }
+            for (task, o) in tasks.iter().zip(pair) {
+                let towards = task.towards_stimulus(*l);
+                RepeatScore::add_to(&mut out, *l, towards, 1, u32::from(o.correct()));
             }
         }
         out.sort_by(|a, b| {

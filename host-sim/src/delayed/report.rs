@@ -10,8 +10,8 @@ use std::path::Path;
 
 use super::chart::{Series, score_chart};
 use super::experiment::{
-    ALPHA, DelayedError, LateralScore, NetName, NetSpec, Point, Settings, StudyReport, binomial_p,
-    score,
+    ALPHA, DelayedError, LateralScore, NetName, NetSpec, Point, RepeatScore, Settings, StudyReport,
+    binomial_p, score,
 };
 use super::{study1, study2};
 use crate::report::stats;
@@ -430,50 +430,23 @@ fn study1_findings(m: &mut String, r: &StudyReport) {
     phase1_finding(m, r, 7);
 }
 
-/// One lateral offset's repeats of the centre successes, on one side of the aisle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct RepeatRow {
-    /// |lateral| in units.
-    offset: f64,
-    /// Whether the starts lie towards the stimulus wall.
-    towards: bool,
-    correct: u32,
-    tests: u32,
-}
-
-impl RepeatRow {
-    /// "Repeated" = more often correct than turning at random would be.
-    fn repeated(&self) -> bool {
-        binomial_p(self.correct, self.tests) < ALPHA
-    }
-}
-
-/// The repeats of every point summed per offset and side, away-side first, by offset.
-fn repeat_rows(r: &StudyReport) -> Vec<RepeatRow> {
-    let mut rows: Vec<RepeatRow> = Vec::new();
+/// The repeats of every point summed per |offset| and side (`lateral` holds the offset),
+/// away-side first, by offset.
+fn repeat_rows(r: &StudyReport) -> Vec<RepeatScore> {
+    let mut rows: Vec<RepeatScore> = Vec::new();
     for x in r.points.iter().flat_map(|p| &p.repeats) {
-        let offset = x.lateral.abs();
-        let towards = x.towards_stimulus;
-        match rows
-            .iter_mut()
-            .find(|y| y.offset == offset && y.towards == towards)
-        {
-            Some(y) => {
-                y.correct += x.correct;
-                y.tests += x.tests;
-            }
-            None => rows.push(RepeatRow {
-                offset,
-                towards,
-                correct: x.correct,
-                tests: x.tests,
-            }),
-        }
+        RepeatScore::add_to(
+            &mut rows,
+            x.lateral.abs(),
+            x.towards_stimulus,
+            x.tests,
+            x.correct,
+        );
     }
     rows.sort_by(|a, b| {
-        a.towards
-            .cmp(&b.towards)
-            .then(a.offset.total_cmp(&b.offset))
+        a.towards_stimulus
+            .cmp(&b.towards_stimulus)
+            .then(a.lateral.total_cmp(&b.lateral))
     });
     rows
 }
@@ -483,18 +456,21 @@ fn repeat_rows(r: &StudyReport) -> Vec<RepeatRow> {
 /// from the wall repeats and every offset towards it repeats but the largest (the
 /// "very close" one, excused); partly when only the away side repeats. No rows, or no
 /// away rows: neither.
-fn repeat_verdict(rows: &[RepeatRow]) -> (bool, bool) {
-    let any_away = rows.iter().any(|y| !y.towards);
-    let away_ok = rows.iter().filter(|y| !y.towards).all(RepeatRow::repeated);
+fn repeat_verdict(rows: &[RepeatScore]) -> (bool, bool) {
+    let any_away = rows.iter().any(|y| !y.towards_stimulus);
+    let away_ok = rows
+        .iter()
+        .filter(|y| !y.towards_stimulus)
+        .all(RepeatScore::repeated);
     let max_towards = rows
         .iter()
-        .filter(|y| y.towards)
-        .map(|y| y.offset)
+        .filter(|y| y.towards_stimulus)
+        .map(|y| y.lateral)
         .fold(0.0f64, f64::max);
     let towards_ok = rows
         .iter()
-        .filter(|y| y.towards && y.offset < max_towards)
-        .all(RepeatRow::repeated);
+        .filter(|y| y.towards_stimulus && y.lateral < max_towards)
+        .all(RepeatScore::repeated);
     (any_away && away_ok && towards_ok, any_away && away_ok)
 }
 
@@ -511,10 +487,10 @@ fn lateral_finding(m: &mut String, r: &StudyReport, n: usize) {
     } else {
         let part = |towards: bool| {
             rows.iter()
-                .filter(|y| y.towards == towards)
+                .filter(|y| y.towards_stimulus == towards)
                 .map(|y| {
                     let (c, t) = (y.correct, y.tests);
-                    format!("{} units: {c} of {t} ({})", y.offset, pct(c, t))
+                    format!("{} units: {c} of {t} ({})", y.lateral, pct(c, t))
                 })
                 .collect::<Vec<_>>()
                 .join(", ")
@@ -902,10 +878,10 @@ fn examples(r: &StudyReport, s: &Settings, dir: &Path) -> Result<(), DelayedErro
 mod tests {
     use super::*;
 
-    fn row(offset: f64, towards: bool, correct: u32, tests: u32) -> RepeatRow {
-        RepeatRow {
-            offset,
-            towards,
+    fn row(offset: f64, towards: bool, correct: u32, tests: u32) -> RepeatScore {
+        RepeatScore {
+            lateral: offset,
+            towards_stimulus: towards,
             correct,
             tests,
         }
@@ -917,7 +893,7 @@ mod tests {
         assert!(row(4.0, false, 13, 18).repeated());
         assert!(!row(4.0, false, 12, 18).repeated());
         let away = [row(4.0, false, 18, 18), row(8.0, false, 17, 18)];
-        let with = |towards: &[RepeatRow]| {
+        let with = |towards: &[RepeatScore]| {
             let mut v = away.to_vec();
             v.extend_from_slice(towards);
             repeat_verdict(&v)

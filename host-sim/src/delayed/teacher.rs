@@ -20,6 +20,7 @@
 //! A demonstration that is blocked (a step bumps into a wall), never sees or never
 //! loses the stimulus within `max_ticks` is refused with a [`TeacherError`].
 
+use crate::world::robot::{TURN_LEFT, TURN_RIGHT};
 use crate::world::{PoseError, Readings, Sim};
 
 use super::task::{DelayedTask, Observer, TurnDir};
@@ -200,15 +201,9 @@ pub fn demonstrate(task: &DelayedTask, cfg: &TeacherConfig) -> Result<Demonstrat
     let across = (cfg.lateral.abs() * std::f64::consts::SQRT_2).round() as usize;
     if cfg.recentre && across > 0 {
         let (towards, back) = if cfg.lateral > 0.0 {
-            (
-                crate::world::robot::TURN_LEFT,
-                crate::world::robot::TURN_RIGHT,
-            )
+            (TURN_LEFT, TURN_RIGHT)
         } else {
-            (
-                crate::world::robot::TURN_RIGHT,
-                crate::world::robot::TURN_LEFT,
-            )
+            (TURN_RIGHT, TURN_LEFT)
         };
         approach.push(towards);
         approach.extend(std::iter::repeat_n(straight, across));
