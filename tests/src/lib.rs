@@ -62,7 +62,8 @@ pub fn host_sim_bin() -> PathBuf {
 }
 
 /// The live child processes of `parent` whose executable name is `comm`, with their
-/// command-line arguments (without argv\[0\]), read from `/proc`.
+/// command-line arguments (without argv\[0\]), read from `/proc`. A process that
+/// exits while it is read (zombie, or its command line already gone) is left out.
 pub fn children_named(parent: u32, comm: &str) -> Vec<(u32, Vec<String>)> {
     let mut out = Vec::new();
     let Ok(entries) = std::fs::read_dir("/proc") else {
@@ -86,15 +87,20 @@ pub fn children_named(parent: u32, comm: &str) -> Vec<(u32, Vec<String>)> {
         if name != comm || ppid != Some(parent) || state == "Z" {
             continue;
         }
-        let args = std::fs::read(format!("/proc/{pid}/cmdline"))
-            .map(|b| {
-                b.split(|c| *c == 0)
-                    .skip(1)
-                    .filter(|a| !a.is_empty())
-                    .map(|a| String::from_utf8_lossy(a).into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
+        // An empty or unreadable command line: the process exited between the two
+        // reads (it is no longer live; its arguments are gone).
+        let Ok(cmdline) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+            continue;
+        };
+        if cmdline.is_empty() {
+            continue;
+        }
+        let args = cmdline
+            .split(|c| *c == 0)
+            .skip(1)
+            .filter(|a| !a.is_empty())
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
         out.push((pid, args));
     }
     out
