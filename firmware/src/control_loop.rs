@@ -17,14 +17,18 @@
 //!   `Fault{Unsupported, detail: field code}`, see [`ConfigError::fault`]); reply
 //!   `HelloAck{state_words, state_chunks}`. Expected tick: 0.
 //! - `Sensor{tick}`: `tick` must be the controller's tick counter (else
-//!   `Fault{OutOfSequence, tick, detail: expected}`, counted, not processed); its counts
+//!   `Fault{OutOfSequence, tick, detail: expected}`, counted, not processed — except a
+//!   repeat of the frame of the tick just stepped, identical to the bit, which is
+//!   answered with that tick's cached `Motor` reply without stepping or learning again,
+//!   so a host may re-send a request whose reply was lost); its counts
 //!   must match the controller's [`SensorShape`] (else `Fault{BadFrame, detail:
 //!   SHAPE_FAULT | packed counts}`, see [`packed_shape`], counted); values are sanitised
 //!   (counted); reply `Motor{tick}`.
 //! - `StateRead{index}` → `StateChunk` with the CRC of all state words.
 //! - `StateChunk` (restore, chunks in any order): shape checked, words validated and
 //!   written, each accepted chunk answered with `StateAck`; when every chunk of the
-//!   state has arrived the CRC is verified. Any refusal is `Fault{BadState, detail:
+//!   state has arrived the CRC is verified. A chunk repeated after its restore
+//!   completed (the state's CRC is the chunk's) is acknowledged without writing. Any refusal is `Fault{BadState, detail:
 //!   chunk index}`. While a restore is incomplete or failed, `Sensor` is refused with
 //!   `Fault{NotReady}` — the host retries the restore (or sends `Hello` / `Reset`).
 //! - `Reset{seed}` → re-initialise with the run's configuration → `HelloAck`.
@@ -37,7 +41,7 @@
 use core::fmt;
 
 use protocol::{
-    CHUNK_WORDS, ControllerKind, DecodeError, Fault, FaultCode, Hello, HelloAck, MAX_FRAME,
+    CHUNK_WORDS, ControllerKind, Crc32, DecodeError, Fault, FaultCode, Hello, HelloAck, MAX_FRAME,
     Message, MotorCommand, PROTOCOL_VERSION, SCHEMA_ID, SensorFrame, StateChunk, decode, encode,
     state_chunks,
 };
@@ -140,6 +144,9 @@ pub struct Counters {
     pub not_ready: u32,
     /// Faults received from the host.
     pub faults_received: u32,
+    /// Repeated requests for the tick just stepped, answered from the cached reply
+    /// without stepping or learning again (a host's retry over a lossy link).
+    pub repeats: u32,
 }
 
 fn bump(c: &mut u32) {
@@ -225,6 +232,9 @@ pub struct ControlLoop<C: Build = AnyController> {
     idle_limit: Option<u32>,
     /// Set when a `Shutdown` was answered (read and cleared by `run`).
     shutdown: bool,
+    /// The reply to the last tick stepped and the digest of its sensor frame: a repeat
+    /// of that frame is answered with it (exactly-once stepping over lossy links).
+    replay: Option<(u32, MotorCommand)>,
 }
 
 impl<C: Build> Default for ControlLoop<C> {
@@ -240,6 +250,27 @@ const TAG_RESET: u32 = 7;
 
 fn fault(code: FaultCode, tick: u32, detail: u32) -> Message {
     Message::Fault(Fault::new(code, tick, detail))
+}
+
+/// CRC-32 of everything in a sensor frame (tick, counts, every value's bits): what
+/// identifies a repeated request as the same frame.
+fn sensor_digest(f: &SensorFrame) -> u32 {
+    let mut c = Crc32::new();
+    c.update_word(f.tick);
+    for (n, len) in [f.bump.len(), f.range.len(), f.light.len(), f.extra.len()]
+        .into_iter()
+        .enumerate()
+    {
+        // Capacities are at most 12: the casts are exact.
+        c.update(&[n as u8, len as u8]);
+    }
+    for b in &f.bump {
+        c.update_byte(u8::from(*b));
+    }
+    for v in f.range.iter().chain(&f.light).chain(&f.extra) {
+        c.update_word(v.to_bits());
+    }
+    c.finish()
 }
 
 /// Marker bit of a `BadFrame` detail that reports wrong sensor counts (bit 31; decode
@@ -275,9 +306,11 @@ impl<C: Build> ControlLoop<C> {
                 refused_hellos: 0,
                 not_ready: 0,
                 faults_received: 0,
+                repeats: 0,
             },
             idle_limit: None,
             shutdown: false,
+            replay: None,
         }
     }
 
@@ -335,6 +368,7 @@ impl<C: Build> ControlLoop<C> {
                 self.ctrl = Some(c);
                 self.hello = Some(*h);
                 self.restore = None;
+                self.replay = None;
                 self.state_ok = true;
                 self.last_tick = 0;
                 reply
@@ -358,6 +392,13 @@ impl<C: Build> ControlLoop<C> {
         }
         let expected = ctrl.ticks();
         if f.tick != expected {
+            if let Some((digest, reply)) = &self.replay
+                && reply.tick == f.tick
+                && *digest == sensor_digest(f)
+            {
+                bump(&mut self.counters.repeats);
+                return Message::Motor(reply.clone());
+            }
             bump(&mut self.counters.out_of_sequence);
             return fault(FaultCode::OutOfSequence, f.tick, expected);
         }
@@ -379,11 +420,13 @@ impl<C: Build> ControlLoop<C> {
         let step = ctrl.step(&inputs);
         self.last_tick = f.tick;
         bump(&mut self.counters.ticks);
-        Message::Motor(MotorCommand {
+        let reply = MotorCommand {
             tick: f.tick,
             motor: step.motor,
             telemetry: step.telemetry,
-        })
+        };
+        self.replay = Some((sensor_digest(f), reply.clone()));
+        Message::Motor(reply)
     }
 
     fn on_state_read(&mut self, index: u16) -> Message {
@@ -424,6 +467,16 @@ impl<C: Build> ControlLoop<C> {
             bump(&mut self.counters.bad_state);
             return fault(FaultCode::BadState, self.last_tick, u32::from(c.index));
         }
+        if self.restore.is_none() && self.state_ok && ctrl.state_crc() == c.crc {
+            // A repeat of a chunk of the restore that just completed (a retry over a
+            // lossy link): the state already is that checkpoint; writing the chunk
+            // again would start a new, incomplete restore.
+            bump(&mut self.counters.repeats);
+            return Message::StateAck {
+                index: c.index,
+                total: c.total,
+            };
+        }
         let mut r = match self.restore {
             Some(r) if r.crc == c.crc && r.total == c.total => r,
             _ => Restore {
@@ -434,6 +487,7 @@ impl<C: Build> ControlLoop<C> {
         };
         // From here on the state is a mix until the restore completes.
         self.state_ok = false;
+        self.replay = None;
         let start = c.first_word() as u32;
         if ctrl.write_words(start, &c.data).is_err() {
             bump(&mut self.counters.bad_state);
@@ -472,6 +526,7 @@ impl<C: Build> ControlLoop<C> {
             Ok(()) => {
                 h.seed = seed;
                 self.restore = None;
+                self.replay = None;
                 self.state_ok = true;
                 self.last_tick = 0;
                 Self::ack(ctrl)
@@ -502,6 +557,7 @@ impl<C: Build> ControlLoop<C> {
                 self.ctrl = None;
                 self.hello = None;
                 self.restore = None;
+                self.replay = None;
                 self.state_ok = true;
                 self.shutdown = true;
                 Message::Shutdown

@@ -149,7 +149,7 @@ fn main() {
                     train: &cfg,
                     tests: &ts,
                     phase1_test: ts[0],
-                    path: BoardPath::Direct,
+                    path: &BoardPath::Direct,
                 };
                 let out = study1::dispatch(NetName::Esrn, &input).unwrap();
                 println!(

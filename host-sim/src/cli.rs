@@ -15,6 +15,19 @@ pub struct Cli {
     /// else `firmware` next to this executable).
     #[arg(long, global = true, value_name = "PATH")]
     pub firmware: Option<std::path::PathBuf>,
+    /// The board binary for `--transport pipe` (default: `$CRILL_BOARD`, else the
+    /// freestanding image `target/image/firmware-image`, else the `firmware` runner in
+    /// `--stdio` mode); for `--transport pty`, the runner.
+    #[arg(long, global = true, value_name = "PATH")]
+    pub board: Option<std::path::PathBuf>,
+    /// Emulated UART rate on `pipe` and `pty` links: every frame takes its wire time
+    /// (10 bits a byte) each way.
+    #[arg(long, global = true, value_name = "N", value_parser = clap::value_parser!(u32).range(300..=100_000_000))]
+    pub baud: Option<u32>,
+    /// Damage the bytes of a byte-stream link, both ways: `lossy` (bit error rate 1e-4,
+    /// 1e-4 of bytes lost, 1 % of frames duplicated) or `ber=P,drop=P,dup=P,seed=N`.
+    #[arg(long, global = true, value_name = "SPEC")]
+    pub link_faults: Option<crate::link::LinkFaults>,
 }
 
 /// Subcommands.
@@ -48,6 +61,11 @@ pub fn main() -> ExitCode {
     if let Some(path) = cli.firmware.clone() {
         crate::link::shm::set_default_firmware(path);
     }
+    let mut stream = crate::link::StreamOptions::from_env();
+    stream.board = cli.board.clone().or(stream.board);
+    stream.baud = cli.baud;
+    stream.faults = cli.link_faults;
+    crate::link::stream::set_stream_defaults(stream);
     let result = match cli.command {
         Some(Command::Validate(args)) => crate::validate::run_cli(&args),
         Some(Command::Worlds) => crate::world::cli::run_worlds().map_err(Into::into),
@@ -55,7 +73,7 @@ pub fn main() -> ExitCode {
         Some(Command::Render(args)) => crate::render::run_cli(&args).map_err(Into::into),
         Some(Command::Footprint(args)) => crate::footprint::run_cli(&args),
         Some(Command::Experiment(args)) => {
-            if args.transport == crate::link::TransportKind::Shm {
+            if args.transport.is_external() {
                 install_ctrlc();
             }
             crate::experiments::run_cli(&args).map_err(Into::into)

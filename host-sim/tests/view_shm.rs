@@ -25,7 +25,7 @@ fn firmware() -> std::path::PathBuf {
 fn run(transport: TransportKind) -> (Vec<u64>, Vec<u32>, String) {
     let mut a = ViewApp::new(ViewOptions {
         controller: Some("merge-v1".into()),
-        transport,
+        transport: transport.clone(),
         weights_every: 3,
         ..ViewOptions::default()
     })

@@ -116,6 +116,13 @@ pub enum DecodeError {
         /// The reader's capacity in bytes.
         capacity: usize,
     },
+    /// (Byte link) The CRC-32 under the COBS layer does not match the frame's bytes, or
+    /// the decoded frame is too short to carry one: the frame was corrupted on the way
+    /// and is dropped.
+    BadCrc {
+        /// Length of the COBS-decoded frame (postcard bytes + CRC).
+        len: usize,
+    },
 }
 
 impl DecodeError {
@@ -127,7 +134,7 @@ impl DecodeError {
 
     /// A number for the kind of error, for [`Fault::detail`]: 1 `Empty`, 2 `TooLong`,
     /// 3 `UnknownMessage`, 4 `Truncated`, 5 `BadVarint`, 6 `InvalidValue`,
-    /// 7 `TrailingBytes`, 8 `BadCobs`, 9 `FrameTooLong`.
+    /// 7 `TrailingBytes`, 8 `BadCobs`, 9 `FrameTooLong`, 10 `BadCrc`.
     pub const fn fault_detail(&self) -> u32 {
         match self {
             DecodeError::Empty => 1,
@@ -139,6 +146,7 @@ impl DecodeError {
             DecodeError::TrailingBytes { .. } => 7,
             DecodeError::BadCobs { .. } => 8,
             DecodeError::FrameTooLong { .. } => 9,
+            DecodeError::BadCrc { .. } => 10,
         }
     }
 
@@ -177,6 +185,10 @@ impl fmt::Display for DecodeError {
             DecodeError::FrameTooLong { capacity } => write!(
                 f,
                 "COBS frame longer than the reader's {capacity}-byte buffer; skipped to the next delimiter"
+            ),
+            DecodeError::BadCrc { len } => write!(
+                f,
+                "frame of {len} decoded bytes fails its CRC-32 (corrupted on the link); dropped"
             ),
         }
     }

@@ -1,35 +1,119 @@
-//! COBS framing for byte links (UART, SPI, TCP, pipes).
+//! COBS framing with a CRC for byte links (UART, USB-CDC, SPI, pipes, pseudo-terminals).
 //!
 //! A frame on a byte link is the COBS encoding of one postcard-encoded [`Message`]
-//! followed by one `0x00` delimiter. COBS removes every zero byte from the payload, so
-//! the delimiter marks frame ends unambiguously and a receiver can resynchronise after
-//! noise at the next `0x00`.
+//! followed by the CRC-32 of those postcard bytes (little-endian, [`crate::crc32`]),
+//! then one `0x00` delimiter:
+//!
+//! ```text
+//! COBS( postcard(msg) ‖ crc32(postcard(msg)).to_le_bytes() ) ‖ 0x00
+//! ```
+//!
+//! COBS removes every zero byte from the payload, so the delimiter marks frame ends
+//! unambiguously and a receiver resynchronises after noise at the next `0x00`; the CRC
+//! under the COBS layer means a frame whose bytes were flipped, dropped or inserted is
+//! refused ([`DecodeError::BadCrc`]) instead of being decoded as some other valid
+//! message. docs/PROTOCOL.md §7 gives the exact bytes with golden examples.
+//!
+//! After [`FrameReader::next_payload`] (or [`decode_cobs`]) has returned `Ok`, the bytes
+//! are exactly what the sender encoded (up to the CRC's 2⁻³² miss rate); nothing here
+//! panics on any input.
 
-use crate::codec::map_encode_error;
-use crate::{DecodeError, MAX_COBS_FRAME, Message, decode};
+use crate::{Crc32, DecodeError, EncodeError, MAX_COBS_FRAME, MAX_FRAME, Message, decode, encode};
 
-/// Encodes `msg` as a COBS frame into `buf` (postcard's `to_slice_cobs`): the COBS
-/// encoding of the postcard bytes followed by the `0x00` delimiter. Returns the number of
-/// bytes written, delimiter included (at most [`MAX_COBS_FRAME`]).
+/// Bytes of the CRC carried under the COBS layer of every byte-link frame.
+pub const CRC_LEN: usize = 4;
+
+/// Encodes the postcard bytes `payload` as a byte-link frame into `buf`: COBS of
+/// `payload ‖ crc32(payload)` (little-endian), then the `0x00` delimiter. Returns the
+/// number of bytes written, delimiter included. A board's link layer uses this on the
+/// bytes the control loop produced; [`encode_cobs`] does the same from a [`Message`].
 ///
 /// # Errors
-/// [`crate::EncodeError::BufferTooSmall`] (with `needed_at_most` = [`MAX_COBS_FRAME`]).
-pub fn encode_cobs(msg: &Message, buf: &mut [u8]) -> Result<usize, crate::EncodeError> {
-    let got = buf.len();
-    match postcard::to_slice_cobs(msg, buf) {
-        Ok(used) => Ok(used.len()),
-        Err(e) => Err(map_encode_error(e, MAX_COBS_FRAME, got)),
+/// [`EncodeError::BufferTooSmall`] if `buf` cannot hold the frame (with
+/// `needed_at_most` = the exact size needed), also if `payload` is over
+/// [`MAX_FRAME`] bytes (no message of this protocol is).
+pub fn encode_payload(payload: &[u8], buf: &mut [u8]) -> Result<usize, EncodeError> {
+    let needed = cobs_len(payload.len() + CRC_LEN) + 1;
+    if payload.len() > MAX_FRAME || buf.len() < needed {
+        return Err(EncodeError::BufferTooSmall {
+            needed_at_most: needed.max(MAX_COBS_FRAME),
+            got: buf.len(),
+        });
     }
+    let crc = crate::crc32(payload).to_le_bytes();
+    let Some((body, _)) = buf.split_at_mut_checked(needed - 1) else {
+        return Err(EncodeError::BufferTooSmall {
+            needed_at_most: needed,
+            got: buf.len(),
+        });
+    };
+    let mut enc = cobs::CobsEncoder::new(body);
+    let pushed = enc.push(payload).and_then(|()| enc.push(&crc));
+    if pushed.is_err() {
+        return Err(EncodeError::BufferTooSmall {
+            needed_at_most: needed,
+            got: buf.len(),
+        });
+    }
+    let n = enc.finalize();
+    match buf.get_mut(n) {
+        Some(d) => *d = 0,
+        None => {
+            return Err(EncodeError::BufferTooSmall {
+                needed_at_most: needed,
+                got: buf.len(),
+            });
+        }
+    }
+    Ok(n + 1)
 }
 
-/// Decodes one complete COBS frame in place (the buffer is overwritten with the
+/// Worst-case COBS length of `n` bytes (one code byte per started 254-byte block).
+const fn cobs_len(n: usize) -> usize {
+    n + n.div_ceil(254) + if n == 0 { 1 } else { 0 }
+}
+
+/// Encodes `msg` as a byte-link frame into `buf` (see the module docs). Returns the
+/// number of bytes written, delimiter included (at most [`MAX_COBS_FRAME`]).
+///
+/// # Errors
+/// [`EncodeError::BufferTooSmall`] (with `needed_at_most` = [`MAX_COBS_FRAME`]).
+pub fn encode_cobs(msg: &Message, buf: &mut [u8]) -> Result<usize, EncodeError> {
+    let got = buf.len();
+    let mut raw = [0u8; MAX_FRAME];
+    let n = encode(msg, &mut raw)?;
+    let payload = raw.get(..n).unwrap_or(&raw);
+    encode_payload(payload, buf).map_err(|_| EncodeError::BufferTooSmall {
+        needed_at_most: MAX_COBS_FRAME,
+        got,
+    })
+}
+
+/// Checks a COBS-decoded body: at least one byte before the CRC, and the CRC matches.
+/// Returns the postcard bytes.
+fn check_crc(body: &[u8]) -> Result<&[u8], DecodeError> {
+    let Some(split) = body.len().checked_sub(CRC_LEN) else {
+        return Err(DecodeError::BadCrc { len: body.len() });
+    };
+    let (payload, crc) = body.split_at(split);
+    let mut want = [0u8; CRC_LEN];
+    want.copy_from_slice(crc);
+    let mut c = Crc32::new();
+    c.update(payload);
+    if payload.is_empty() || c.finish() != u32::from_le_bytes(want) {
+        return Err(DecodeError::BadCrc { len: body.len() });
+    }
+    Ok(payload)
+}
+
+/// Decodes one complete byte-link frame in place (the buffer is overwritten with the
 /// decoded bytes). A trailing `0x00` delimiter may be present; bytes after the first
 /// `0x00` are ignored.
 ///
 /// # Errors
 /// [`DecodeError::Empty`] if there is nothing before the delimiter,
-/// [`DecodeError::BadCobs`] if the bytes are not valid COBS, otherwise any error of
-/// [`decode`] for the decoded bytes.
+/// [`DecodeError::BadCobs`] if the bytes are not valid COBS, [`DecodeError::BadCrc`] if
+/// the CRC does not match, otherwise any error of [`decode`] for the decoded bytes.
 pub fn decode_cobs(frame: &mut [u8]) -> Result<Message, DecodeError> {
     let body_len = frame.iter().position(|&b| b == 0).unwrap_or(frame.len());
     let body = frame.get_mut(..body_len).unwrap_or(&mut []);
@@ -37,7 +121,7 @@ pub fn decode_cobs(frame: &mut [u8]) -> Result<Message, DecodeError> {
         return Err(DecodeError::Empty);
     }
     let len = cobs::decode_in_place(body).map_err(|_| DecodeError::BadCobs { len: body_len })?;
-    decode(body.get(..len).unwrap_or(&[]))
+    decode(check_crc(body.get(..len).unwrap_or(&[]))?)
 }
 
 /// Reassembles COBS frames from a byte stream fed in arbitrary pieces, without
@@ -115,6 +199,17 @@ impl<const N: usize> FrameReader<N> {
     /// remaining bytes are kept as the start of the next frame). `input` is advanced
     /// past everything consumed.
     pub fn next_frame(&mut self, input: &mut &[u8]) -> Option<Result<Message, DecodeError>> {
+        self.next_payload(input).map(|r| r.and_then(decode))
+    }
+
+    /// As [`FrameReader::next_frame`], but returns the frame's verified postcard bytes
+    /// (COBS decoded, CRC checked and removed) instead of decoding them: what a board's
+    /// link layer hands to its control loop. The slice borrows the reader's buffer.
+    ///
+    /// # Errors
+    /// (inside the `Some`) [`DecodeError::BadCobs`], [`DecodeError::BadCrc`] or
+    /// [`DecodeError::FrameTooLong`]; the reader continues with the next frame.
+    pub fn next_payload(&mut self, input: &mut &[u8]) -> Option<Result<&[u8], DecodeError>> {
         loop {
             if input.is_empty() {
                 return None;
@@ -163,8 +258,11 @@ impl<const N: usize> FrameReader<N> {
                     if end == 0 {
                         continue; // empty frame: a flush, not an error
                     }
-                    let frame = self.buf.get_mut(..end).unwrap_or(&mut []);
-                    return Some(decode_cobs(frame));
+                    let body = self.buf.get_mut(..end).unwrap_or(&mut []);
+                    let Ok(len) = cobs::decode_in_place(body) else {
+                        return Some(Err(DecodeError::BadCobs { len: end }));
+                    };
+                    return Some(check_crc(body.get(..len).unwrap_or(&[])));
                 }
             }
         }

@@ -14,7 +14,9 @@ mod state;
 
 pub use codec::{DecodeError, EncodeError, InvalidKind, decode, encode};
 pub use crc::{Crc32, crc32, crc32_words};
-pub use framing::{DefaultFrameReader, FrameReader, Frames, decode_cobs, encode_cobs};
+pub use framing::{
+    CRC_LEN, DefaultFrameReader, FrameReader, Frames, decode_cobs, encode_cobs, encode_payload,
+};
 pub use handshake::HandshakeError;
 pub use message::{
     Combine, ControllerConfig, ControllerKind, CriticConfig, Fault, FaultCode, GateRule, Hello,
@@ -54,7 +56,8 @@ pub const CHUNK_WORDS: usize = 32;
 /// A buffer of `MAX_FRAME` bytes always suffices for [`encode`].
 pub const MAX_FRAME: usize = <Message as MaxEncodedSize>::MAX_ENCODED_SIZE;
 
-/// Upper bound, in bytes, of a COBS-framed [`Message`] including its `0x00` delimiter:
-/// `MAX_FRAME + ceil(MAX_FRAME / 254) + 1`. A buffer of this size always suffices for
-/// [`encode_cobs`], and a [`FrameReader`] needs at least this capacity.
-pub const MAX_COBS_FRAME: usize = MAX_FRAME + MAX_FRAME.div_ceil(254) + 1;
+/// Upper bound, in bytes, of a byte-link frame of a [`Message`] (COBS of the postcard
+/// bytes and their [`CRC_LEN`]-byte CRC, plus the `0x00` delimiter):
+/// `n + ceil(n / 254) + 1` with `n = MAX_FRAME + CRC_LEN`. A buffer of this size always
+/// suffices for [`encode_cobs`], and a [`FrameReader`] needs at least this capacity.
+pub const MAX_COBS_FRAME: usize = (MAX_FRAME + CRC_LEN) + (MAX_FRAME + CRC_LEN).div_ceil(254) + 1;

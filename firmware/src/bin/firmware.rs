@@ -8,7 +8,14 @@
 //! firmware --run NAME [--root PATH] [--wait busy-poll|blocking|adaptive[:<n>us]]
 //!          [--timeout-ms MS] [--host-timeout MS] [--connect-timeout MS]
 //!          [--warmup-ticks K] [--count-allocs]
+//! firmware --stdio                  # byte stream on stdin/stdout (COBS + CRC frames)
+//! firmware --serial PATH[@BAUD]     # byte stream on a serial port or pseudo-terminal
 //! ```
+//! The two byte-stream modes run the same [`firmware::link::StreamLink`] as the
+//! freestanding image and a board's UART (module `stream`): they answer every frame,
+//! keep serving after `Shutdown` (a board awaits the next `Hello`) and exit 0 when the
+//! host closes the stream, 1 on a link error, 0 on SIGINT/SIGTERM, printing one summary
+//! line on stderr.
 //! - `--timeout-ms`: the link's own deadline (send backpressure); default 2000.
 //! - `--connect-timeout`: how long to wait for the host to attach; default 10000.
 //! - `--host-timeout`: after this long without a frame the host is looked up; if its
@@ -61,6 +68,9 @@ use firmware::controllers::AnyController;
 use firmware::link::Link;
 use protocol::Message;
 use protocol_shm::{LinkConfig, Role, ShmError, ShmLink};
+
+#[path = "firmware/stream.rs"]
+mod stream;
 
 /// Ticks before the steady state of the heap report begins (the first ticks may
 /// connect ports and map segments lazily).
@@ -400,6 +410,20 @@ fn parse() -> Result<Args, String> {
 }
 
 fn main() -> ExitCode {
+    let mut argv = std::env::args().skip(1).peekable();
+    if let Some(mode) = argv.peek().filter(|a| *a == "--stdio" || *a == "--serial") {
+        let serial = mode == "--serial";
+        argv.next();
+        install_signal_flag();
+        return if serial {
+            match argv.next() {
+                Some(spec) => stream::serve_serial(&spec),
+                None => usage("--serial needs a port: --serial PATH[@BAUD]"),
+            }
+        } else {
+            stream::serve_stdio()
+        };
+    }
     let args = match parse() {
         Ok(a) => a,
         Err(e) => return usage(&e),

@@ -9,7 +9,6 @@
 use std::path::PathBuf;
 
 use crate::experiments::ExperimentArgs;
-use crate::link::TransportKind;
 
 use super::experiment::{BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport};
 use super::train::{Phase2Start, Recipe, Training};
@@ -172,7 +171,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     s.path = if d.direct {
         BoardPath::Direct
     } else {
-        BoardPath::Link(args.transport)
+        BoardPath::Link(args.transport.clone())
     };
     if let Some(x) = &d.delays {
         s.delays = parse_delays(x).map_err(u)?;
@@ -280,10 +279,10 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
 /// Bad options, a failed run, or outputs that cannot be written.
 pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
     let s = settings(args)?;
-    if args.transport == TransportKind::Shm && !args.delayed.direct {
+    if args.transport.is_external() && !args.delayed.direct {
         // Fail fast with the transport's own message if it is not available.
         drop(
-            TransportKind::Shm
+            args.transport
                 .open()
                 .map_err(|e| DelayedError::Usage(e.to_string()))?,
         );

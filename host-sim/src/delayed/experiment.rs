@@ -61,7 +61,7 @@ impl NetName {
     ];
 
     /// `esrn`, `hybrid`, `sdm`, `narx`, `esrn-16`.
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &'static str {
         match self {
             NetName::Esrn => "esrn",
             NetName::Hybrid => "hybrid",
@@ -140,7 +140,7 @@ impl NetSpec {
 }
 
 /// How the tests reach the controller.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BoardPath {
     /// The controller value stepped in-process, no framing (fastest).
     Direct,
@@ -150,7 +150,7 @@ pub enum BoardPath {
 
 impl BoardPath {
     /// `direct`, `inproc`, `shm`.
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &'static str {
         match self {
             BoardPath::Direct => "direct",
             BoardPath::Link(t) => t.name(),
@@ -228,7 +228,7 @@ pub struct JobInput<'a, const I: usize> {
     /// The phase-1 check: run in each world with that world's phase-1 net.
     pub phase1_test: TestSpec,
     /// How tests reach the controller.
-    pub path: BoardPath,
+    pub path: &'a BoardPath,
 }
 
 /// One job's results.
@@ -277,7 +277,7 @@ impl<K: DelayedKind + 'static> JobBoard<K> {
                         l.load(K::KIND, config, &ctl, run_id)?;
                         l
                     }
-                    None => LinkBoard::open(*t, K::KIND, config, &ctl, run_id)?,
+                    None => LinkBoard::open(t.clone(), K::KIND, config, &ctl, run_id)?,
                 };
                 Ok(slot.insert(link))
             }
@@ -298,7 +298,7 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     let init = N::create(&mut Rng::new(input.seed), &nc);
     let t = train::train(&init, input.sets[0], input.sets[1], input.train)?;
     let cfg = input.config;
-    let mut board = JobBoard::<K>::new(input.path);
+    let mut board = JobBoard::<K>::new(input.path.clone());
     let mut tests = Vec::with_capacity(input.tests.len());
     for (i, spec) in input.tests.iter().enumerate() {
         let mut pair = Vec::with_capacity(2);

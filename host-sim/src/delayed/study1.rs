@@ -131,7 +131,7 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
             train: &s.train,
             tests: &tests[di],
             phase1_test: phase1_spec(s, s.delays[di]),
-            path: s.path,
+            path: &s.path,
         };
         dispatch(spec.net, &input)
     })?;
@@ -183,7 +183,7 @@ pub fn example(s: &Settings, spec: &NetSpec, delay: u32) -> Result<JobOutput, De
         train: &s.train,
         tests: &tests,
         phase1_test: phase1_spec(s, delay),
-        path: BoardPath::Direct,
+        path: &BoardPath::Direct,
     };
     dispatch(spec.net, &input)
 }

@@ -129,7 +129,7 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
             train: &s.train,
             tests: &tests,
             phase1_test: p1,
-            path: s.path,
+            path: &s.path,
         };
         dispatch(spec.net, &input)
     })?;
@@ -195,7 +195,7 @@ pub fn example(s: &Settings, spec: &NetSpec, go: u32) -> Result<JobOutput, Delay
         train: &s.train,
         tests: &tests,
         phase1_test: phase1_spec(s),
-        path: BoardPath::Direct,
+        path: &BoardPath::Direct,
     };
     dispatch(spec.net, &input)
 }

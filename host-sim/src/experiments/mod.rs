@@ -365,7 +365,7 @@ pub fn run_spec(world: &World, variant: &Variant, seed: u64, index: u32) -> RunS
 /// # Errors
 /// The transport could not be opened, or the driver failed.
 pub fn run_one(
-    transport: TransportKind,
+    transport: &TransportKind,
     spec: &RunSpec,
     opts: &RunOptions,
 ) -> Result<RunResult, ExperimentError> {
@@ -400,6 +400,7 @@ pub fn record_of(index: u32, seed: u64, r: &RunResult, bucket: u32, modules: usi
         reward_curve: reward,
         punish_curve: punish,
         restarts: u32::try_from(r.faults.len()).unwrap_or(u32::MAX),
+        link: r.link,
     }
 }
 
@@ -474,7 +475,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
                     let Some(&(v, r)) = jobs.get(i) else { break };
                     let variant = variants[v];
                     let spec = run_spec(&world, variant, s.seed, r);
-                    let res = run_one(s.transport, &spec, &opts)
+                    let res = run_one(&s.transport, &spec, &opts)
                         .map(|res| {
                             record_of(
                                 r,
@@ -598,7 +599,7 @@ pub fn rerun_with_trajectory(
     let spec = run_spec(world, &variant, seed, index);
     let mut opts = run_options(exp, tick_limit, None);
     opts.record_trajectory = true;
-    run_one(TransportKind::InProc, &spec, &opts)
+    run_one(&TransportKind::InProc, &spec, &opts)
 }
 
 /// Where reports go.
@@ -644,7 +645,7 @@ pub struct ExperimentArgs {
     /// World: a built-in name or a world file (default: the experiment's).
     #[arg(long)]
     pub world: Option<String>,
-    /// Transport to the firmware: inproc or shm.
+    /// Transport to the firmware: inproc, shm, pipe, pty or serial:PATH[@BAUD].
     #[arg(long, default_value = "inproc")]
     pub transport: TransportKind,
     /// Only these variants (comma-separated).
@@ -694,7 +695,7 @@ impl ExperimentArgs {
             shard: self.shard.unwrap_or(Shard::WHOLE),
             world: self.world.clone(),
             variants: self.variants.clone(),
-            transport: self.transport,
+            transport: self.transport.clone(),
             checkpoint_every: self.checkpoint_every,
             overrides: ConfigOverrides::parse(&self.set).map_err(ExperimentError::Usage)?,
             progress: !self.quiet,

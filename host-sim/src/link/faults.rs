@@ -139,10 +139,10 @@ enum Fault {
 
 /// SplitMix64: tiny, seedable, good enough to pick faults.
 #[derive(Clone, Copy, Debug)]
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub(crate) u64);
 
 impl SplitMix {
-    fn next(&mut self) -> u64 {
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -150,8 +150,12 @@ impl SplitMix {
         z ^ (z >> 31)
     }
     /// Uniform in `0..n` (`n > 0`; 0 for `n == 0`).
-    fn below(&mut self, n: u64) -> u64 {
+    pub(crate) fn below(&mut self, n: u64) -> u64 {
         if n == 0 { 0 } else { self.next() % n }
+    }
+    /// Whether an event of probability `p` happens (uniform in `[0, 1)` below `p`).
+    pub(crate) fn chance(&mut self, p: f64) -> bool {
+        p > 0.0 && ((self.next() >> 11) as f64 / (1u64 << 53) as f64) < p
     }
 }
 

@@ -33,9 +33,11 @@
 pub mod faults;
 pub mod inproc;
 pub mod shm;
+pub mod stream;
 
 pub use inproc::InProc;
 pub use shm::{ShmOptions, ShmTransport};
+pub use stream::{Carrier, LinkFaults, LinkStats, StreamOptions, StreamTransport};
 
 use std::fmt;
 use std::time::Duration;
@@ -142,6 +144,12 @@ pub trait Transport {
             what: "restart",
         })
     }
+
+    /// What the link counted so far (byte-stream links: retries, CRC drops, …);
+    /// `None` for links that count nothing.
+    fn link_stats(&self) -> Option<LinkStats> {
+        None
+    }
 }
 
 impl<T: Transport + ?Sized> Transport for &mut T {
@@ -153,6 +161,9 @@ impl<T: Transport + ?Sized> Transport for &mut T {
     }
     fn restart(&mut self) -> Result<(), LinkError> {
         (**self).restart()
+    }
+    fn link_stats(&self) -> Option<LinkStats> {
+        (**self).link_stats()
     }
 }
 
@@ -166,25 +177,40 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     fn restart(&mut self) -> Result<(), LinkError> {
         (**self).restart()
     }
+    fn link_stats(&self) -> Option<LinkStats> {
+        (**self).link_stats()
+    }
 }
 
 /// Which transport a command uses (`--transport`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub enum TransportKind {
     /// The firmware's control loop in this process ([`InProc`]).
     #[default]
     InProc,
     /// The firmware as its own process over iceoryx2 shared memory.
     Shm,
+    /// A board on a byte stream ([`StreamTransport`]): `pipe`, `pty` or
+    /// `serial:PATH[@BAUD]`.
+    Stream(Carrier),
 }
 
 impl TransportKind {
-    /// The `--transport` spelling.
-    pub fn name(self) -> &'static str {
+    /// The transport's family name (`inproc`, `shm`, `pipe`, `pty`, `serial`).
+    pub fn name(&self) -> &'static str {
         match self {
             TransportKind::InProc => "inproc",
             TransportKind::Shm => "shm",
+            TransportKind::Stream(Carrier::Pipe) => "pipe",
+            TransportKind::Stream(Carrier::Pty) => "pty",
+            TransportKind::Stream(Carrier::Serial { .. }) => "serial",
         }
+    }
+
+    /// Whether the board is another process (or a real board) that Ctrl-C must shut
+    /// down cleanly.
+    pub fn is_external(&self) -> bool {
+        !matches!(self, TransportKind::InProc)
     }
 
     /// Opens a transport of this kind for one run.
@@ -192,18 +218,26 @@ impl TransportKind {
     /// # Errors
     /// For `shm`: [`LinkError::Unavailable`] when the firmware runner binary is
     /// missing, or the process did not start and attach (options from the
-    /// environment, [`ShmOptions::from_env`]).
-    pub fn open(self) -> Result<Box<dyn Transport>, LinkError> {
+    /// environment, [`ShmOptions::from_env`]). For the byte streams: the board binary
+    /// or the port cannot be had ([`StreamOptions::from_env`]).
+    pub fn open(&self) -> Result<Box<dyn Transport>, LinkError> {
         match self {
             TransportKind::InProc => Ok(Box::new(InProc::new())),
             TransportKind::Shm => Ok(Box::new(ShmTransport::spawn(&ShmOptions::from_env())?)),
+            TransportKind::Stream(c) => Ok(Box::new(StreamTransport::open(
+                c.clone(),
+                &StreamOptions::from_env(),
+            )?)),
         }
     }
 }
 
 impl fmt::Display for TransportKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        match self {
+            TransportKind::Stream(c) => c.fmt(f),
+            other => f.write_str(other.name()),
+        }
     }
 }
 
@@ -213,7 +247,12 @@ impl std::str::FromStr for TransportKind {
         match s {
             "inproc" => Ok(TransportKind::InProc),
             "shm" => Ok(TransportKind::Shm),
-            _ => Err(format!("unknown transport `{s}` (choose inproc or shm)")),
+            _ => match Carrier::parse(s) {
+                Some(c) => c.map(TransportKind::Stream),
+                None => Err(format!(
+                    "unknown transport `{s}` (choose inproc, shm, pipe, pty or serial:PATH[@BAUD])"
+                )),
+            },
         }
     }
 }
@@ -359,6 +398,9 @@ pub struct RunResult {
     pub ack: HelloAck,
     /// The final `Shutdown` was answered.
     pub clean_shutdown: bool,
+    /// What a byte-stream link counted during this run (retries, CRC drops, resyncs,
+    /// stale replies, injected faults); `None` on links that count nothing.
+    pub link: Option<LinkStats>,
 }
 
 impl RunResult {
@@ -771,220 +813,274 @@ pub fn run<T: Transport + ?Sized>(
     spec: &RunSpec,
     opts: &RunOptions,
 ) -> Result<RunResult, DriverError> {
-    let hello = spec.hello();
-    let mut ack = handshake(transport, &hello)?;
-    let mut sim = Sim::new(&spec.world, spec.sim_seed);
-    let mut rec = Recorder::default();
-    if opts.record_trajectory {
-        rec.trajectory.push(traj_point(&sim));
-    }
-    let mut checkpoint: Option<Checkpoint> = None;
-    let mut checkpoints = 0u32;
-    let mut faults = Vec::new();
-    let mut restarts = 0u32;
-    let goal_light_touch = spec.world.touch_distance();
-    let mut tick: u32 = 0;
-
-    while tick < opts.tick_limit && !sim.is_done() {
-        if let Some(n) = opts.checkpoint_every
-            && n > 0
-            && tick > 0
-            && tick.is_multiple_of(n)
-            && checkpoint.as_ref().is_none_or(|c| c.tick != tick)
-        {
-            match read_state(transport, &ack) {
-                Ok(chunks) => {
-                    checkpoint = Some(Checkpoint {
-                        tick,
-                        sim: sim.clone(),
-                        chunks,
-                        rec: rec.mark(),
-                    });
-                    checkpoints += 1;
-                }
+    let link_at_start = transport.link_stats();
+    let mut d = Driver::start(transport, spec, opts)?;
+    while d.tick < opts.tick_limit && !d.sim.is_done() {
+        if d.checkpoint_due() {
+            match d.take_checkpoint() {
+                Ok(()) => {}
                 Err(DriverError::Link { error, .. }) if error.is_recoverable() => {
-                    recover(
-                        transport,
-                        &hello,
-                        &mut ack,
-                        &mut sim,
-                        &mut rec,
-                        &mut tick,
-                        &checkpoint,
-                        spec,
-                        opts,
-                        &mut restarts,
-                        &mut faults,
-                        error,
-                    )?;
+                    d.recover(error)?;
                     continue;
                 }
                 Err(e) => return Err(e),
             }
         }
-
-        let frame = sim.sense().into_frame(tick);
-        let motor = match exchange_sensor(transport, frame) {
-            Ok(r) => r?,
-            Err(error) if error.is_recoverable() => {
-                recover(
-                    transport,
-                    &hello,
-                    &mut ack,
-                    &mut sim,
-                    &mut rec,
-                    &mut tick,
-                    &checkpoint,
-                    spec,
-                    opts,
-                    &mut restarts,
-                    &mut faults,
-                    error,
-                )?;
+        let motor = match d.exchange_tick() {
+            Ok(m) => m,
+            Err(Step::Recover(error)) => {
+                d.recover(error)?;
                 continue;
             }
-            Err(error) => {
-                return Err(DriverError::Link {
-                    tick: Some(tick),
-                    error,
-                });
-            }
+            Err(Step::Fail(e)) => return Err(e),
         };
+        let out = d.step_world(&motor);
+        if d.goal_met(&out) && opts.stop_on_success {
+            break;
+        }
+    }
+    Ok(d.finish(link_at_start))
+}
+
+/// How one tick's exchange went wrong.
+enum Step {
+    /// The board was lost or went silent: restart and roll back.
+    Recover(LinkError),
+    /// The run cannot go on.
+    Fail(DriverError),
+}
+
+/// The state of one run in [`run`]: the link, the world, the record and the last
+/// checkpoint; each tick is `checkpoint_due`/`take_checkpoint`, `exchange_tick`,
+/// `step_world`, `goal_met`, and `recover` after a lost board.
+struct Driver<'a, T: Transport + ?Sized> {
+    transport: &'a mut T,
+    spec: &'a RunSpec,
+    opts: &'a RunOptions,
+    hello: Hello,
+    ack: HelloAck,
+    sim: Sim,
+    rec: Recorder,
+    checkpoint: Option<Checkpoint>,
+    checkpoints: u32,
+    faults: Vec<FaultEvent>,
+    restarts: u32,
+    tick: u32,
+}
+
+impl<'a, T: Transport + ?Sized> Driver<'a, T> {
+    /// The handshake and a fresh world.
+    fn start(
+        transport: &'a mut T,
+        spec: &'a RunSpec,
+        opts: &'a RunOptions,
+    ) -> Result<Self, DriverError> {
+        let hello = spec.hello();
+        let ack = handshake(transport, &hello)?;
+        let sim = Sim::new(&spec.world, spec.sim_seed);
+        let mut rec = Recorder::default();
+        if opts.record_trajectory {
+            rec.trajectory.push(traj_point(&sim));
+        }
+        Ok(Driver {
+            transport,
+            spec,
+            opts,
+            hello,
+            ack,
+            sim,
+            rec,
+            checkpoint: None,
+            checkpoints: 0,
+            faults: Vec::new(),
+            restarts: 0,
+            tick: 0,
+        })
+    }
+
+    /// Whether a checkpoint is due at the start of this tick (and not taken yet).
+    fn checkpoint_due(&self) -> bool {
+        self.opts.checkpoint_every.is_some_and(|n| {
+            n > 0
+                && self.tick > 0
+                && self.tick.is_multiple_of(n)
+                && self.checkpoint.as_ref().is_none_or(|c| c.tick != self.tick)
+        })
+    }
+
+    /// Downloads the controller's state and keeps it with the world and the record.
+    fn take_checkpoint(&mut self) -> Result<(), DriverError> {
+        let chunks = read_state(self.transport, &self.ack)?;
+        self.checkpoint = Some(Checkpoint {
+            tick: self.tick,
+            sim: self.sim.clone(),
+            chunks,
+            rec: self.rec.mark(),
+        });
+        self.checkpoints += 1;
+        Ok(())
+    }
+
+    /// This tick's sensor frame out, its motor command back.
+    fn exchange_tick(&mut self) -> Result<MotorCommand, Step> {
+        let frame = self.sim.sense().into_frame(self.tick);
+        match exchange_sensor(self.transport, frame) {
+            Ok(r) => r.map_err(Step::Fail),
+            Err(error) if error.is_recoverable() => Err(Step::Recover(error)),
+            Err(error) => Err(Step::Fail(DriverError::Link {
+                tick: Some(self.tick),
+                error,
+            })),
+        }
+    }
+
+    /// Records what the board reported and steps the world with its motor bits.
+    fn step_world(&mut self, motor: &MotorCommand) -> StepOutcome {
         let tel = &motor.telemetry;
+        let rec = &mut self.rec;
         rec.signals.push(tel.signal.clamp(-1, 1));
         rec.modules.push(tel.module.unwrap_or(u8::MAX));
         let v = |i: usize| tel.reinforcement.get(i).map_or(0, |r| (*r).clamp(-1, 1));
         rec.verdicts.push([v(0), v(1), v(2)]);
         rec.motor.push(motor.motor);
-        let out: StepOutcome = sim.step(motor.motor);
+        let out = self.sim.step(motor.motor);
         rec.bumped.push(out.bumped);
-        tick += 1;
-        if opts.record_trajectory {
-            rec.trajectory.push(traj_point(&sim));
+        self.tick += 1;
+        if self.opts.record_trajectory {
+            rec.trajectory.push(traj_point(&self.sim));
         }
         if out.extinguished.is_some() {
-            rec.light_ticks.push(tick);
+            rec.light_ticks.push(self.tick);
         }
-        let met = match opts.goal {
+        out
+    }
+
+    /// Whether the run's goal is met after this step; the first time, it is recorded.
+    fn goal_met(&mut self, out: &StepOutcome) -> bool {
+        let sim = &self.sim;
+        let met = match self.opts.goal {
             Goal::FinalLight => {
-                spec.world.task == Task::Sequence
+                self.spec.world.task == Task::Sequence
                     && sim.lights_extinguished() >= sim.light_count()
                     && sim.light_count() > 0
             }
             Goal::Dwell { light, ticks } => {
-                let near = spec.world.lights.get(light).is_some_and(|l| {
+                let touch = self.spec.world.touch_distance();
+                let near = self.spec.world.lights.get(light).is_some_and(|l| {
                     let p = sim.pose();
                     let (dx, dy) = (p.x - l.pos.x, p.y - l.pos.y);
-                    (dx * dx + dy * dy).sqrt() <= goal_light_touch
+                    (dx * dx + dy * dy).sqrt() <= touch
                 });
                 if near && !out.bumped {
-                    rec.dwell += 1;
+                    self.rec.dwell += 1;
                 } else {
-                    rec.dwell = 0;
+                    self.rec.dwell = 0;
                 }
-                rec.dwell >= ticks.max(1)
+                self.rec.dwell >= ticks.max(1)
             }
         };
-        if met && rec.success_tick.is_none() {
-            rec.success_tick = Some(tick);
-            if opts.stop_on_success {
-                break;
+        if met && self.rec.success_tick.is_none() {
+            self.rec.success_tick = Some(self.tick);
+            return true;
+        }
+        false
+    }
+
+    /// Restarts the board, restores the last checkpoint (or starts over) and rolls the
+    /// world and the record back to it.
+    fn recover(&mut self, error: LinkError) -> Result<(), DriverError> {
+        let mut last = error;
+        loop {
+            if self.restarts >= self.opts.max_restarts {
+                return Err(DriverError::TooManyRestarts {
+                    restarts: self.restarts,
+                    last,
+                });
+            }
+            self.restarts += 1;
+            match self.restart_and_restore() {
+                Ok(a) => {
+                    self.ack = a;
+                    self.roll_back(&last);
+                    return Ok(());
+                }
+                Err(DriverError::Link { error, .. }) if error.is_recoverable() => last = error,
+                Err(e) => return Err(e),
             }
         }
     }
 
-    let clean_shutdown = matches!(
-        transport.exchange(&Message::Shutdown),
-        Ok(Message::Shutdown)
-    );
-    let success = rec.success_tick.is_some();
-    Ok(RunResult {
-        ticks: rec.success_tick.unwrap_or(tick),
-        success,
-        success_tick: rec.success_tick,
-        furthest_light: u32::try_from(sim.lights_extinguished()).unwrap_or(u32::MAX),
-        light_ticks: rec.light_ticks,
-        bumps: u32::try_from(rec.bumped.iter().filter(|b| **b).count()).unwrap_or(u32::MAX),
-        signals: rec.signals,
-        modules: rec.modules,
-        verdicts: rec.verdicts,
-        motor: opts.record_motor.then_some(rec.motor),
-        trajectory: opts.record_trajectory.then_some(rec.trajectory),
-        faults,
-        checkpoints,
-        transport: transport.name().to_string(),
-        ack,
-        clean_shutdown,
-    })
-}
-
-/// Restart the board, restore the last checkpoint (or start over) and roll back.
-#[allow(clippy::too_many_arguments)]
-fn recover<T: Transport + ?Sized>(
-    transport: &mut T,
-    hello: &Hello,
-    ack: &mut HelloAck,
-    sim: &mut Sim,
-    rec: &mut Recorder,
-    tick: &mut u32,
-    checkpoint: &Option<Checkpoint>,
-    spec: &RunSpec,
-    opts: &RunOptions,
-    restarts: &mut u32,
-    faults: &mut Vec<FaultEvent>,
-    error: LinkError,
-) -> Result<(), DriverError> {
-    let mut last = error;
-    loop {
-        if *restarts >= opts.max_restarts {
-            return Err(DriverError::TooManyRestarts {
-                restarts: *restarts,
-                last,
-            });
+    /// A new board, the handshake, and the checkpoint written back.
+    fn restart_and_restore(&mut self) -> Result<HelloAck, DriverError> {
+        self.transport
+            .restart()
+            .map_err(|error| DriverError::Link { tick: None, error })?;
+        let a = handshake(self.transport, &self.hello)?;
+        if let Some(c) = &self.checkpoint {
+            write_state(self.transport, &c.chunks)?;
         }
-        *restarts += 1;
-        let attempt = (|| -> Result<HelloAck, DriverError> {
-            transport
-                .restart()
-                .map_err(|error| DriverError::Link { tick: None, error })?;
-            let a = handshake(transport, hello)?;
-            if let Some(c) = checkpoint {
-                write_state(transport, &c.chunks)?;
+        Ok(a)
+    }
+
+    /// Rolls the world and the record back to the checkpoint (or the start) and
+    /// records the fault.
+    fn roll_back(&mut self, error: &LinkError) {
+        let restored_to = self.checkpoint.as_ref().map_or(0, |c| c.tick);
+        self.faults.push(FaultEvent {
+            tick: self.tick,
+            error: error.to_string(),
+            restored_to,
+            replayed: self.tick.saturating_sub(restored_to),
+        });
+        match &self.checkpoint {
+            Some(c) => {
+                self.sim = c.sim.clone();
+                self.rec.rollback(&c.rec);
             }
-            Ok(a)
-        })();
-        match attempt {
-            Ok(a) => {
-                *ack = a;
-                let restored_to = checkpoint.as_ref().map_or(0, |c| c.tick);
-                faults.push(FaultEvent {
-                    tick: *tick,
-                    error: last.to_string(),
-                    restored_to,
-                    replayed: tick.saturating_sub(restored_to),
+            None => {
+                self.sim = Sim::new(&self.spec.world, self.spec.sim_seed);
+                let keep_start = usize::from(self.opts.record_trajectory);
+                self.rec.rollback(&RecMark {
+                    ticks: 0,
+                    trajectory: keep_start,
+                    lights: 0,
+                    dwell: 0,
+                    success_tick: None,
                 });
-                match checkpoint {
-                    Some(c) => {
-                        *sim = c.sim.clone();
-                        rec.rollback(&c.rec);
-                    }
-                    None => {
-                        *sim = Sim::new(&spec.world, spec.sim_seed);
-                        let keep_start = usize::from(opts.record_trajectory);
-                        rec.rollback(&RecMark {
-                            ticks: 0,
-                            trajectory: keep_start,
-                            lights: 0,
-                            dwell: 0,
-                            success_tick: None,
-                        });
-                    }
-                }
-                *tick = restored_to;
-                return Ok(());
             }
-            Err(DriverError::Link { error, .. }) if error.is_recoverable() => last = error,
-            Err(e) => return Err(e),
+        }
+        self.tick = restored_to;
+    }
+
+    /// `Shutdown`, and the run's result.
+    fn finish(self, link_at_start: Option<LinkStats>) -> RunResult {
+        let clean_shutdown = matches!(
+            self.transport.exchange(&Message::Shutdown),
+            Ok(Message::Shutdown)
+        );
+        let link = match (self.transport.link_stats(), link_at_start) {
+            (Some(now), Some(then)) => Some(now.since(&then)),
+            (now, _) => now,
+        };
+        let rec = self.rec;
+        RunResult {
+            ticks: rec.success_tick.unwrap_or(self.tick),
+            success: rec.success_tick.is_some(),
+            success_tick: rec.success_tick,
+            furthest_light: u32::try_from(self.sim.lights_extinguished()).unwrap_or(u32::MAX),
+            light_ticks: rec.light_ticks,
+            bumps: u32::try_from(rec.bumped.iter().filter(|b| **b).count()).unwrap_or(u32::MAX),
+            signals: rec.signals,
+            modules: rec.modules,
+            verdicts: rec.verdicts,
+            motor: self.opts.record_motor.then_some(rec.motor),
+            trajectory: self.opts.record_trajectory.then_some(rec.trajectory),
+            faults: self.faults,
+            checkpoints: self.checkpoints,
+            transport: self.transport.name().to_string(),
+            ack: self.ack,
+            clean_shutdown,
+            link,
         }
     }
 }

@@ -58,6 +58,8 @@ pub struct RunRecord {
     pub punish_curve: Vec<u32>,
     /// Board restarts after faults.
     pub restarts: u32,
+    /// What a byte-stream link counted in this run (`None` on other links).
+    pub link: Option<crate::link::LinkStats>,
 }
 
 /// One variant's results (JSON object of `variants`).
@@ -104,6 +106,14 @@ pub struct VariantReport {
     pub punish_curve: Vec<Vec<u32>>,
     /// Per run: board restarts after faults.
     pub restarts: Vec<u32>,
+    /// Per run: what a byte-stream link counted (retries, CRC drops, resyncs, stale
+    /// replies, injected faults); absent for other links.
+    #[serde(default, skip_serializing_if = "no_link_stats")]
+    pub link: Vec<Option<crate::link::LinkStats>>,
+}
+
+fn no_link_stats(v: &[Option<crate::link::LinkStats>]) -> bool {
+    v.iter().all(Option::is_none)
 }
 
 impl VariantReport {
@@ -152,6 +162,7 @@ impl VariantReport {
             reward_curve: runs.iter().map(|r| r.reward_curve.clone()).collect(),
             punish_curve: runs.iter().map(|r| r.punish_curve.clone()).collect(),
             restarts: runs.iter().map(|r| r.restarts).collect(),
+            link: runs.iter().map(|r| r.link).collect(),
         }
     }
 
@@ -200,6 +211,7 @@ impl VariantReport {
                 reward_curve: self.reward_curve[i].clone(),
                 punish_curve: self.punish_curve[i].clone(),
                 restarts: self.restarts[i],
+                link: self.link.get(i).copied().flatten(),
             })
             .collect())
     }

@@ -462,9 +462,9 @@ impl ViewApp {
         })?;
         let (hello, sim_seed) = Self::seeds(&world, variant.as_ref(), opts.seed, 0);
         let board = match (&variant, hello) {
-            (Some(_), Some(h)) => {
-                Some(Board::open(opts.transport, h, opts.weights).map_err(ViewError::Board)?)
-            }
+            (Some(_), Some(h)) => Some(
+                Board::open(opts.transport.clone(), h, opts.weights).map_err(ViewError::Board)?,
+            ),
             _ => None,
         };
         let sim = Sim::new(&world, sim_seed);

@@ -122,7 +122,7 @@ pub fn options(args: &ViewArgs) -> Result<ViewOptions, String> {
         world: args.world.clone(),
         controller: args.controller.clone(),
         seed: args.seed,
-        transport: args.transport,
+        transport: args.transport.clone(),
         record_dir: args.record_dir.clone(),
         speed: match &args.speed {
             Some(s) => parse_speed(s)?,
@@ -276,7 +276,7 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return usage(&e),
     };
-    if args.transport == TransportKind::Shm {
+    if args.transport.is_external() {
         let _ = ctrlc::set_handler(crate::link::shm::request_stop);
     }
     let mut app = match ViewApp::new(opts) {
