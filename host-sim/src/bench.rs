@@ -7,6 +7,15 @@
 //! (`busy-poll`, `blocking`, `adaptive`), each RTT as `{p50, p99, max}` in µs, and
 //! `payload_bytes` (the encoded sensor frame's length, the baseline's payload).
 //! Target per strategy: shm p50 round trip ≤ 2 × (baseline p50 + in-process tick time).
+//!
+//! `transports`: the same run over every transport — `inproc`, `shm` (adaptive wait),
+//! `pipe` (the freestanding image, else the runner in `--stdio` mode; `pipe_board`
+//! names it), `pty@115200` and `pty@1000000` (the runner on a pseudo-terminal pair at
+//! an emulated UART rate; `--slow-ticks` ticks, default 300) — each with `ticks`,
+//! `ticks_per_s` and `rtt_us {p50, p99, max}` of the sensor exchange. `pipe_baseline_rtt_us`
+//! is a raw ping-pong of the same bytes (the COBS frame of a sensor frame, `cobs_bytes`)
+//! through `cat` over two pipes; `pipe_rtt_ratio` = pipe p50 / baseline p50 (goal ≤ 2,
+//! `pipe_meets_target`).
 
 use std::time::{Duration, Instant};
 
@@ -14,7 +23,10 @@ use protocol::Message;
 use protocol_shm::{LinkConfig, RttStats, WaitStrategy};
 
 use crate::experiments;
-use crate::link::{self, InProc, LinkError, ShmOptions, ShmTransport, Transport};
+use crate::link::{
+    self, Carrier, InProc, LinkError, RunOptions, RunSpec, ShmOptions, ShmTransport, StreamOptions,
+    StreamTransport, Transport,
+};
 
 /// `host-sim bench [--ticks N] [--json FILE|-]`.
 #[derive(clap::Args, Debug, Clone)]
@@ -28,6 +40,9 @@ pub struct BenchArgs {
     /// Write the JSON to FILE (`-`: stdout).
     #[arg(long, value_name = "FILE")]
     pub json: Option<String>,
+    /// Closed-loop ticks over the emulated slow UARTs (pty at 115,200 / 1,000,000 baud).
+    #[arg(long, default_value_t = 300)]
+    pub slow_ticks: u32,
 }
 
 /// Times every `Sensor` exchange of a run.
@@ -53,6 +68,9 @@ impl<T: Transport> Transport for Timed<T> {
     }
     fn name(&self) -> &str {
         self.inner.name()
+    }
+    fn link_stats(&self) -> Option<link::LinkStats> {
+        self.inner.link_stats()
     }
 }
 
@@ -136,7 +154,28 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
             }),
         );
     }
+    let transports = transports(args, &spec, &opts)?;
+    let mut frame = [0u8; protocol::MAX_COBS_FRAME];
+    let sensor = Message::Sensor(
+        crate::world::Sim::new(&spec.world, spec.sim_seed)
+            .sense()
+            .into_frame(0),
+    );
+    let cobs = protocol::encode_cobs(&sensor, &mut frame).map_err(|e| e.to_string())?;
+    let base = pipe_ping_pong(frame.get(..cobs).unwrap_or(&frame), args.iterations)?;
+    let base = RttStats::from_samples(&base);
+    let pipe_p50 = transports["pipe"]["rtt_us"]["p50"].as_f64();
+    let ratio = match (pipe_p50, base) {
+        (Some(p), Some(b)) if b.p50 > Duration::ZERO => Some(p / us(b.p50)),
+        _ => None,
+    };
     Ok(serde_json::json!({
+        "transports": transports,
+        "pipe_board": pipe_board_name(),
+        "cobs_bytes": cobs,
+        "pipe_baseline_rtt_us": rtt_json(base),
+        "pipe_rtt_ratio": ratio,
+        "pipe_meets_target": ratio.is_some_and(|r| r <= 2.0),
         "ticks": ticks,
         "payload_bytes": payload,
         "inproc_ticks_per_s": ticks / dt,
@@ -147,6 +186,97 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         "meets_target": meets,
         "strategies": per,
     }))
+}
+
+/// One closed-loop run over `t`, timed.
+fn timed_run<T: Transport>(
+    name: &str,
+    t: T,
+    spec: &RunSpec,
+    opts: &RunOptions,
+) -> Result<serde_json::Value, String> {
+    let mut t = Timed {
+        inner: t,
+        rtts: Vec::new(),
+        frame_len: 0,
+    };
+    let t0 = Instant::now();
+    let r = link::run(&mut t, spec, opts).map_err(|e| format!("{name}: {e}"))?;
+    let secs = t0.elapsed().as_secs_f64();
+    let ticks = r.signals.len() as f64;
+    Ok(serde_json::json!({
+        "ticks": ticks,
+        "ticks_per_s": ticks / secs.max(1e-9),
+        "rtt_us": rtt_json(RttStats::from_samples(&t.rtts)),
+        "link": r.link,
+    }))
+}
+
+/// The run over every transport (module docs, `transports`).
+fn transports(
+    args: &BenchArgs,
+    spec: &RunSpec,
+    opts: &RunOptions,
+) -> Result<serde_json::Map<String, serde_json::Value>, String> {
+    let mut out = serde_json::Map::new();
+    out.insert(
+        "inproc".into(),
+        timed_run("inproc", InProc::new(), spec, opts)?,
+    );
+    let shm = ShmTransport::spawn(&ShmOptions::from_env()).map_err(|e| format!("shm: {e}"))?;
+    out.insert("shm".into(), timed_run("shm", shm, spec, opts)?);
+    let base = StreamOptions::from_env();
+    let pipe = StreamTransport::open(Carrier::Pipe, &base).map_err(|e| format!("pipe: {e}"))?;
+    out.insert("pipe".into(), timed_run("pipe", pipe, spec, opts)?);
+    let slow = RunOptions {
+        tick_limit: args.slow_ticks,
+        ..*opts
+    };
+    for baud in [115_200u32, 1_000_000] {
+        let name = format!("pty@{baud}");
+        let o = StreamOptions {
+            baud: Some(baud),
+            board: None,
+            ..base.clone()
+        };
+        let t = StreamTransport::open(Carrier::Pty, &o).map_err(|e| format!("{name}: {e}"))?;
+        out.insert(name.clone(), timed_run(&name, t, spec, &slow)?);
+    }
+    Ok(out)
+}
+
+/// Which board binary a pipe runs here.
+fn pipe_board_name() -> Option<String> {
+    link::stream::find_board(StreamOptions::from_env().board.as_deref())
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+}
+
+/// A raw ping-pong of `payload` through `cat` over two pipes: write it, read the same
+/// number of bytes back; one round trip per iteration.
+fn pipe_ping_pong(payload: &[u8], iterations: usize) -> Result<Vec<Duration>, String> {
+    use std::io::{Read, Write};
+    let mut child = std::process::Command::new("cat")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("pipe baseline: cannot start `cat`: {e}"))?;
+    let (Some(mut tx), Some(mut rx)) = (child.stdin.take(), child.stdout.take()) else {
+        return Err("pipe baseline: no pipes".into());
+    };
+    let mut back = vec![0u8; payload.len()];
+    let mut rtts = Vec::with_capacity(iterations);
+    for _ in 0..iterations {
+        let t = Instant::now();
+        tx.write_all(payload)
+            .map_err(|e| format!("pipe baseline: {e}"))?;
+        rx.read_exact(&mut back)
+            .map_err(|e| format!("pipe baseline: {e}"))?;
+        rtts.push(t.elapsed());
+    }
+    drop(tx);
+    let _ = child.wait();
+    Ok(rtts)
 }
 
 /// Runs `host-sim bench`.

@@ -272,7 +272,9 @@ pub struct StreamOptions {
     /// How long one request may go unanswered, retries included, before the board
     /// counts as hung ([`LinkError::Timeout`]).
     pub give_up_after: Duration,
-    /// Where the board's stderr goes: inherited (true) or discarded.
+    /// Where the board's stderr goes: inherited (true), or captured (false, the
+    /// default): kept as [`StreamTransport::board_reports`] and printed only when the
+    /// board did not exit cleanly.
     pub inherit_stderr: bool,
     /// When set: the board's stderr is appended to this file instead.
     pub stderr_to: Option<PathBuf>,
@@ -284,10 +286,10 @@ impl Default for StreamOptions {
             board: None,
             baud: None,
             faults: None,
-            first_deadline: Duration::from_millis(20),
+            first_deadline: Duration::from_millis(5),
             max_deadline: Duration::from_millis(500),
             give_up_after: Duration::from_secs(5),
-            inherit_stderr: true,
+            inherit_stderr: false,
             stderr_to: None,
         }
     }
@@ -466,6 +468,7 @@ pub struct StreamTransport {
     stats: LinkStats,
     restarts: u32,
     name: String,
+    reports: Vec<String>,
 }
 
 impl fmt::Debug for StreamTransport {
@@ -505,6 +508,7 @@ impl StreamTransport {
             stats: LinkStats::default(),
             restarts: 0,
             name,
+            reports: Vec::new(),
         };
         t.connect()?;
         Ok(t)
@@ -560,8 +564,21 @@ impl StreamTransport {
         Ok(if self.opts.inherit_stderr {
             Stdio::inherit()
         } else {
-            Stdio::null()
+            Stdio::piped()
         })
+    }
+
+    /// What each board process of this transport wrote on stderr (its exit report:
+    /// the image's `stack … of … bytes, exit …` line), one entry per process that has
+    /// ended, oldest first. Only when stderr is captured.
+    pub fn board_reports(&self) -> &[String] {
+        &self.reports
+    }
+
+    /// Ends the board process (closing its input) and returns its exit report.
+    pub fn close(&mut self) -> Option<String> {
+        self.disconnect(Duration::from_secs(2));
+        self.reports.last().cloned()
     }
 
     fn connect(&mut self) -> Result<(), LinkError> {
@@ -665,18 +682,26 @@ impl StreamTransport {
             drop(slave);
             if let Some(mut child) = child {
                 let start = Instant::now();
-                loop {
+                let status = loop {
                     match child.try_wait() {
-                        Ok(Some(_)) => break,
+                        Ok(Some(st)) => break Some(st),
                         Ok(None) if start.elapsed() < grace => {
                             std::thread::sleep(Duration::from_millis(1));
                         }
                         _ => {
                             let _ = child.kill();
-                            let _ = child.wait();
-                            break;
+                            break child.wait().ok();
                         }
                     }
+                };
+                if let Some(mut err) = child.stderr.take() {
+                    let mut text = String::new();
+                    let _ = err.read_to_string(&mut text);
+                    let text = text.trim_end().to_string();
+                    if !status.is_some_and(|s| s.success()) && !text.is_empty() {
+                        eprintln!("{text}");
+                    }
+                    self.reports.push(text);
                 }
             }
         }
