@@ -120,8 +120,11 @@ pub fn serve_serial(spec: &str) -> ExitCode {
         },
         None => (spec, 115_200),
     };
+    // Opened shared (no TIOCEXCL, a shared flock): the host of a pseudo-terminal pair
+    // holds the slave end open until this runner has answered.
     let port = match serialport::new(path, baud)
         .timeout(Duration::from_millis(50))
+        .exclusive(false)
         .open_native()
     {
         Ok(p) => p,
