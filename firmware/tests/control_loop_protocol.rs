@@ -461,3 +461,155 @@ fn run_gives_up_after_the_idle_limit_and_reports_link_errors() {
     cl.set_idle_limit(None);
     assert_eq!(cl.run(&mut link), Exit::Link("script ended"));
 }
+
+#[test]
+fn a_repeated_sensor_frame_of_the_tick_just_stepped_gets_the_cached_reply() {
+    let mut cl = started(ControllerKind::MergeV1, 3);
+    let mut s = Stream::new(SensorShape::CRILL, 2);
+    let frames: Vec<SensorFrame> = (0..4).map(|t| s.next_frame(t)).collect();
+    let mut last = None;
+    for (t, f) in frames.iter().enumerate().take(3) {
+        last = Some(motor(cl.handle(&Message::Sensor(f.clone())), t as u32));
+    }
+    let before = controllers_common::state_words(cl.controller().unwrap());
+    // The host re-sends tick 2 twice (its replies were lost): the same reply each time.
+    for _ in 0..2 {
+        let again = motor(cl.handle(&Message::Sensor(frames[2].clone())), 2);
+        assert_eq!(Some(again), last);
+    }
+    assert_eq!(cl.counters().repeats, 2);
+    assert_eq!(cl.counters().ticks, 3, "not stepped again");
+    assert_eq!(cl.counters().out_of_sequence, 0);
+    assert_eq!(cl.expected_tick(), Some(3));
+    assert_eq!(
+        controllers_common::state_words(cl.controller().unwrap()),
+        before,
+        "not learned again"
+    );
+    // Only the tick just stepped: an identical repeat of an older tick is refused.
+    let (code, tick, detail) = fault_of(cl.handle(&Message::Sensor(frames[1].clone())));
+    assert_eq!((code, tick, detail), (FaultCode::OutOfSequence, 1, 3));
+    motor(cl.handle(&Message::Sensor(frames[3].clone())), 3);
+    assert_eq!(cl.counters().ticks, 4);
+}
+
+#[test]
+fn a_repeated_sensor_tick_with_other_values_is_out_of_sequence() {
+    let mut cl = started(ControllerKind::CrillMlp, 3);
+    let mut s = Stream::new(SensorShape::CRILL, 2);
+    let mut f = s.next_frame(0);
+    f.range[0] = 0.0;
+    f.light[1] = f32::NAN;
+    let m0 = motor(cl.handle(&Message::Sensor(f.clone())), 0);
+    // Another value for the same tick: refused, naming the expected tick.
+    let mut other = f.clone();
+    other.range[1] = if other.range[1] > 0.5 { 0.25 } else { 0.75 };
+    let (code, tick, detail) = fault_of(cl.handle(&Message::Sensor(other)));
+    assert_eq!((code, tick, detail), (FaultCode::OutOfSequence, 0, 1));
+    // Identical to the bit means the bits: -0.0 == 0.0 but is another frame.
+    let mut negzero = f.clone();
+    negzero.range[0] = -0.0;
+    assert_eq!(
+        fault_of(cl.handle(&Message::Sensor(negzero))).0,
+        FaultCode::OutOfSequence
+    );
+    // Another bump or one channel fewer: refused as well.
+    let mut bump = f.clone();
+    bump.bump[0] = !bump.bump[0];
+    assert_eq!(
+        fault_of(cl.handle(&Message::Sensor(bump))).0,
+        FaultCode::OutOfSequence
+    );
+    let mut fewer = f.clone();
+    fewer.light.pop();
+    assert_eq!(
+        fault_of(cl.handle(&Message::Sensor(fewer))).0,
+        FaultCode::OutOfSequence
+    );
+    assert_eq!(cl.counters().out_of_sequence, 4);
+    assert_eq!(cl.counters().repeats, 0);
+    // The same bits (the NaN included) are the repeat.
+    assert_eq!(motor(cl.handle(&Message::Sensor(f)), 0), m0);
+    assert_eq!(cl.counters().repeats, 1);
+    assert_eq!(cl.counters().ticks, 1);
+}
+
+#[test]
+fn the_reply_cache_is_cleared_by_reset_hello_and_restore() {
+    let mut s = Stream::new(SensorShape::CRILL, 2);
+    let f0 = s.next_frame(0);
+    let f1 = s.next_frame(1);
+    for reset in [
+        Message::Reset { seed: 3 },
+        hello(ControllerKind::MergeV2, 3),
+    ] {
+        let mut cl = started(ControllerKind::MergeV2, 3);
+        motor(cl.handle(&Message::Sensor(f0.clone())), 0);
+        motor(cl.handle(&Message::Sensor(f1.clone())), 1);
+        assert!(matches!(cl.handle(&reset), Some(Message::HelloAck(_))));
+        let (code, tick, detail) = fault_of(cl.handle(&Message::Sensor(f1.clone())));
+        assert_eq!((code, tick, detail), (FaultCode::OutOfSequence, 1, 0));
+        assert_eq!(cl.counters().repeats, 0);
+    }
+    // After a restore the checkpoint's next tick is served, not the old cached one.
+    let mut a = started(ControllerKind::MergeV2, 3);
+    motor(a.handle(&Message::Sensor(f0.clone())), 0);
+    let chunks = download(&mut a);
+    let mut b = started(ControllerKind::MergeV2, 3);
+    motor(b.handle(&Message::Sensor(f0.clone())), 0);
+    motor(b.handle(&Message::Sensor(f1.clone())), 1);
+    upload(&mut b, &chunks);
+    assert!(b.is_running());
+    assert_eq!(b.expected_tick(), Some(1));
+    assert_eq!(
+        motor(b.handle(&Message::Sensor(f1.clone())), 1),
+        motor(a.handle(&Message::Sensor(f1)), 1)
+    );
+    assert_eq!(b.counters().repeats, 0);
+}
+
+#[test]
+fn a_repeated_state_chunk_of_a_completed_restore_is_acked_without_writing() {
+    let mut a = started(ControllerKind::MergeV1, 2);
+    let mut s = Stream::new(SensorShape::CRILL, 5);
+    for t in 0..30 {
+        motor(a.handle(&Message::Sensor(s.next_frame(t))), t);
+    }
+    let chunks = download(&mut a);
+    assert!(chunks.len() >= 2);
+    let mut b = started(ControllerKind::MergeV1, 2);
+    let replies = upload(&mut b, &chunks);
+    assert!(
+        replies
+            .iter()
+            .all(|r| matches!(r, Message::StateAck { .. }))
+    );
+    assert!(b.is_running());
+    let restored = controllers_common::state_words(b.controller().unwrap());
+    // The host's retry of the last chunk (its ack was lost), then of an earlier one.
+    let last = chunks.last().unwrap();
+    for c in [last, &chunks[0]] {
+        assert_eq!(
+            b.handle(&Message::StateChunk(c.clone())),
+            Some(Message::StateAck {
+                index: c.index,
+                total: c.total
+            })
+        );
+        assert!(b.is_running(), "no new, incomplete restore was started");
+    }
+    assert_eq!(b.counters().repeats, 2);
+    assert_eq!(b.counters().bad_state, 0);
+    assert_eq!(
+        controllers_common::state_words(b.controller().unwrap()),
+        restored
+    );
+    // The next Sensor is served (not NotReady), as on the board that was downloaded.
+    assert_eq!(b.expected_tick(), Some(30));
+    let f = s.next_frame(30);
+    assert_eq!(
+        motor(b.handle(&Message::Sensor(f.clone())), 30),
+        motor(a.handle(&Message::Sensor(f)), 30)
+    );
+    assert_eq!(b.counters().not_ready, 0);
+}

@@ -236,7 +236,6 @@ fn transports(
         let name = format!("pty@{baud}");
         let o = StreamOptions {
             baud: Some(baud),
-            board: None,
             ..base.clone()
         };
         let t = StreamTransport::open(Carrier::Pty, &o).map_err(|e| format!("{name}: {e}"))?;

@@ -17,7 +17,7 @@ pub struct Cli {
     pub firmware: Option<std::path::PathBuf>,
     /// The board binary for `--transport pipe` (default: `$CRILL_BOARD`, else the
     /// freestanding image `target/image/firmware-image`, else the `firmware` runner in
-    /// `--stdio` mode); for `--transport pty`, the runner.
+    /// `--stdio` mode). A pty runs the `--firmware` runner.
     #[arg(long, global = true, value_name = "PATH")]
     pub board: Option<std::path::PathBuf>,
     /// Emulated UART rate on `pipe` and `pty` links: every frame takes its wire time

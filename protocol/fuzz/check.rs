@@ -8,11 +8,14 @@
 //!   gives the same bytes again;
 //! - `decode_cobs` and a `FrameReader` fed the input in pieces return; every message
 //!   they accept passes the same re-encoding check, and its COBS frame reads back;
-//! - the reader never holds more than its capacity.
+//! - the reader never holds more than its capacity;
+//! - every payload `FrameReader::next_payload` accepts (its CRC matched) is non-empty,
+//!   and, if it is no longer than `MAX_FRAME`, `encode_payload` frames it again into a
+//!   frame that reads back as the same bytes.
 
 use protocol::{
     DefaultFrameReader, MAX_COBS_FRAME, MAX_FRAME, Message, decode, decode_cobs, encode,
-    encode_cobs,
+    encode_cobs, encode_payload,
 };
 
 fn reencode(msg: &Message, buf: &mut [u8; MAX_FRAME]) -> usize {
@@ -73,5 +76,20 @@ pub fn check(data: &[u8]) {
         assert!(reader.pending() <= MAX_COBS_FRAME);
         rest = tail;
         step += 7;
+    }
+
+    // The same bytes through `next_payload` in one piece.
+    let mut reader = DefaultFrameReader::new();
+    let mut input = data;
+    while let Some(got) = reader.next_payload(&mut input) {
+        let Ok(payload) = got else { continue };
+        assert!(!payload.is_empty(), "an accepted payload has bytes");
+        if payload.len() <= MAX_FRAME {
+            let mut f = [0u8; MAX_COBS_FRAME];
+            let n = encode_payload(payload, &mut f).expect("a MAX_FRAME payload frames");
+            let mut again = DefaultFrameReader::new();
+            let back = again.next_payload(&mut &f[..n]);
+            assert_eq!(back, Some(Ok(payload)), "payload re-frames to itself");
+        }
     }
 }

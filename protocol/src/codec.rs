@@ -22,6 +22,12 @@ pub enum EncodeError {
     /// the types of this crate; it exists so that no error is lost or turned into a
     /// panic.
     Serializer,
+    /// (Byte link) The bytes to frame are empty or longer than [`MAX_FRAME`]: no
+    /// message of this protocol is, so no receiver would accept the frame.
+    NotAMessage {
+        /// Their length.
+        len: usize,
+    },
 }
 
 impl fmt::Display for EncodeError {
@@ -35,6 +41,10 @@ impl fmt::Display for EncodeError {
                 "encode buffer too small: got {got} bytes, {needed_at_most} bytes always suffice"
             ),
             EncodeError::Serializer => f.write_str("postcard serializer error"),
+            EncodeError::NotAMessage { len } => write!(
+                f,
+                "{len} bytes are no message of this protocol (1 to {MAX_FRAME} bytes); not framed"
+            ),
         }
     }
 }

@@ -29,21 +29,24 @@ pub const CRC_LEN: usize = 4;
 /// bytes the control loop produced; [`encode_cobs`] does the same from a [`Message`].
 ///
 /// # Errors
-/// [`EncodeError::BufferTooSmall`] if `buf` cannot hold the frame (with
-/// `needed_at_most` = the exact size needed), also if `payload` is over
-/// [`MAX_FRAME`] bytes (no message of this protocol is).
+/// [`EncodeError::NotAMessage`] if `payload` is empty or over [`MAX_FRAME`] bytes (no
+/// message of this protocol is); [`EncodeError::BufferTooSmall`] if `buf` cannot hold
+/// the frame (`needed_at_most` = [`MAX_COBS_FRAME`], which always suffices).
 pub fn encode_payload(payload: &[u8], buf: &mut [u8]) -> Result<usize, EncodeError> {
+    if payload.is_empty() || payload.len() > MAX_FRAME {
+        return Err(EncodeError::NotAMessage { len: payload.len() });
+    }
     let needed = cobs_len(payload.len() + CRC_LEN) + 1;
-    if payload.len() > MAX_FRAME || buf.len() < needed {
+    if buf.len() < needed {
         return Err(EncodeError::BufferTooSmall {
-            needed_at_most: needed.max(MAX_COBS_FRAME),
+            needed_at_most: MAX_COBS_FRAME,
             got: buf.len(),
         });
     }
     let crc = crate::crc32(payload).to_le_bytes();
     let Some((body, _)) = buf.split_at_mut_checked(needed - 1) else {
         return Err(EncodeError::BufferTooSmall {
-            needed_at_most: needed,
+            needed_at_most: MAX_COBS_FRAME,
             got: buf.len(),
         });
     };
@@ -51,7 +54,7 @@ pub fn encode_payload(payload: &[u8], buf: &mut [u8]) -> Result<usize, EncodeErr
     let pushed = enc.push(payload).and_then(|()| enc.push(&crc));
     if pushed.is_err() {
         return Err(EncodeError::BufferTooSmall {
-            needed_at_most: needed,
+            needed_at_most: MAX_COBS_FRAME,
             got: buf.len(),
         });
     }
@@ -60,7 +63,7 @@ pub fn encode_payload(payload: &[u8], buf: &mut [u8]) -> Result<usize, EncodeErr
         Some(d) => *d = 0,
         None => {
             return Err(EncodeError::BufferTooSmall {
-                needed_at_most: needed,
+                needed_at_most: MAX_COBS_FRAME,
                 got: buf.len(),
             });
         }
@@ -401,15 +404,27 @@ mod tests {
     /// Why `FrameReader` is not postcard's `CobsAccumulator`: when a long frame
     /// overflows the accumulator in a piece without a delimiter, the accumulator keeps
     /// the rest of that piece as a new frame, so the tail of a garbage frame can come
-    /// out as a message. Our reader drops everything up to the next delimiter.
+    /// out as a message. The CRC does not help against that when the tail is a
+    /// complete frame (a frame that lost its delimiter, or noise in front of a
+    /// frame): our reader drops everything up to the next delimiter instead.
     #[test]
     fn long_frame_tail_is_not_surfaced_as_a_message() {
         use postcard::accumulator::{CobsAccumulator, FeedResult};
-        // A garbage frame whose last bytes happen to be COBS(Shutdown) = 02 08.
-        let mut garbage = std::vec![0x55u8; 16];
-        garbage.extend([0x02, 0x08]);
-        let (first, second) = garbage.split_at(17);
+        // The tail: a whole valid frame of ours without its delimiter,
+        // COBS(08 ‖ crc32(08)) = 06 08 bf 67 d9 dc.
+        let frame = cobs_of(&Message::Shutdown);
+        assert_eq!(frame, [0x06, 0x08, 0xbf, 0x67, 0xd9, 0xdc, 0x00]);
+        let tail = &frame[..frame.len() - 1];
+        let mut fresh = DefaultFrameReader::new();
+        let alone: Vec<_> = fresh.feed(&frame).collect();
+        assert_eq!(alone, [Ok(Message::Shutdown)], "the tail alone is a frame");
 
+        // A garbage frame whose last bytes happen to be that tail, overflowing a
+        // 16-byte accumulator in its first piece (postcard ignores the CRC bytes
+        // after the message, so they make no difference to it).
+        let mut garbage = std::vec![0x55u8; 16];
+        garbage.extend(tail);
+        let (first, second) = garbage.split_at(17);
         let mut acc = CobsAccumulator::<16>::new();
         let mut surfaced = Vec::new();
         for piece in [first, second, &[0u8][..]] {
@@ -427,11 +442,14 @@ mod tests {
         }
         assert_eq!(surfaced, [Message::Shutdown], "postcard's accumulator flaw");
 
+        // The same shape against our reader: the first piece overflows it, the tail
+        // (a valid frame, CRC and all) is dropped with the rest of the long frame.
         let mut long = std::vec![0x55u8; MAX_COBS_FRAME];
-        long.extend([0x02, 0x08]);
+        long.extend(tail);
         let (first, second) = long.split_at(MAX_COBS_FRAME + 1);
         let mut reader = DefaultFrameReader::new();
         let mut got: Vec<_> = reader.feed(first).collect();
+        assert!(reader.is_skipping());
         got.extend(reader.feed(second));
         got.extend(reader.feed(&[0]));
         assert_eq!(
@@ -440,6 +458,123 @@ mod tests {
                 capacity: MAX_COBS_FRAME
             })]
         );
+        assert!(!reader.is_skipping());
+        // And the next frame arrives.
+        let next: Vec<_> = reader.feed(&frame).collect();
+        assert_eq!(next, [Ok(Message::Shutdown)]);
+    }
+
+    #[test]
+    fn a_corrupted_crc_or_payload_is_bad_crc() {
+        // 09 06 00 07 ‖ crc: a zero inside, so two COBS code bytes.
+        let good = cobs_of(&fault(7));
+        let body = good.len() - 1;
+        let mut codes = Vec::new();
+        let mut p = 0;
+        while p < body {
+            codes.push(p);
+            p += usize::from(good[p]);
+        }
+        assert_eq!(codes.len(), 2);
+        for i in 0..body {
+            let mut f = good.clone();
+            // Flip the top bit: never makes a zero of a non-zero byte; a code byte of
+            // this short frame then points past its end (BadCobs), a data byte differs
+            // in one bit (BadCrc).
+            f[i] ^= 0x80;
+            let want = if codes.contains(&i) {
+                DecodeError::BadCobs { len: body }
+            } else {
+                DecodeError::BadCrc { len: body - 1 }
+            };
+            let got: Vec<_> = DefaultFrameReader::new().feed(&f).collect();
+            assert_eq!(got, [Err(want)], "byte {i}");
+            assert_eq!(decode_cobs(&mut f), Err(want), "byte {i}");
+        }
+        // Shutdown with its CRC's lowest bit flipped: valid COBS, 5 decoded bytes.
+        let mut f = std::vec![0x06u8, 0x08, 0xbe, 0x67, 0xd9, 0xdc, 0x00];
+        assert_eq!(decode_cobs(&mut f), Err(DecodeError::BadCrc { len: 5 }));
+    }
+
+    #[test]
+    fn a_frame_too_short_for_a_crc_or_without_payload_is_bad_crc() {
+        // COBS of 1..=4 bytes: no room for a payload byte and a CRC.
+        for body in [&[0x02u8, 0x08][..], &[0x05, 0x08, 0x01, 0x02, 0x03]] {
+            let mut f = body.to_vec();
+            f.push(0);
+            let n = body.len() - 1;
+            assert_eq!(
+                DefaultFrameReader::new().feed(&f).collect::<Vec<_>>(),
+                [Err(DecodeError::BadCrc { len: n })],
+                "{body:02x?}"
+            );
+            assert_eq!(decode_cobs(&mut f), Err(DecodeError::BadCrc { len: n }));
+        }
+        // An empty payload with its (correct) CRC 00 00 00 00: refused all the same,
+        // and never framed by us.
+        let mut buf = [0x01u8, 0x01, 0x01, 0x01, 0x01, 0x00];
+        assert_eq!(decode_cobs(&mut buf), Err(DecodeError::BadCrc { len: 4 }));
+        assert_eq!(
+            encode_payload(&[], &mut [0u8; 16]),
+            Err(EncodeError::NotAMessage { len: 0 })
+        );
+    }
+
+    #[test]
+    fn next_payload_returns_exactly_the_postcard_bytes() {
+        let msgs = [fault(3), Message::Shutdown, fault(u32::MAX)];
+        let mut stream = Vec::new();
+        for m in &msgs {
+            stream.extend(cobs_of(m));
+        }
+        let mut reader = DefaultFrameReader::new();
+        let mut input = &stream[..];
+        for m in &msgs {
+            let mut raw = [0u8; MAX_FRAME];
+            let n = encode(m, &mut raw).unwrap();
+            let got = reader.next_payload(&mut input);
+            assert_eq!(got, Some(Ok(&raw[..n])));
+        }
+        assert!(input.is_empty());
+        assert_eq!(reader.next_payload(&mut input), None);
+        // encode_payload and encode_cobs agree.
+        let mut raw = [0u8; MAX_FRAME];
+        let n = encode(&fault(3), &mut raw).unwrap();
+        let mut a = [0u8; MAX_COBS_FRAME];
+        let k = encode_payload(&raw[..n], &mut a).unwrap();
+        assert_eq!(a[..k], cobs_of(&fault(3)));
+    }
+
+    #[test]
+    fn encode_payload_refuses_over_max_frame_and_small_buffers() {
+        let mut big = [0u8; 4 * MAX_COBS_FRAME];
+        assert_eq!(
+            encode_payload(&[0x55; MAX_FRAME + 1], &mut big),
+            Err(EncodeError::NotAMessage { len: MAX_FRAME + 1 })
+        );
+        // MAX_FRAME bytes fit MAX_COBS_FRAME exactly, one byte less does not.
+        assert_eq!(
+            encode_payload(&[0x55; MAX_FRAME], &mut big),
+            Ok(MAX_COBS_FRAME)
+        );
+        let mut exact = [0u8; MAX_COBS_FRAME];
+        assert_eq!(
+            encode_payload(&[0x55; MAX_FRAME], &mut exact),
+            Ok(MAX_COBS_FRAME)
+        );
+        assert_eq!(
+            encode_payload(&[0x55; MAX_FRAME], &mut exact[..MAX_COBS_FRAME - 1]),
+            Err(EncodeError::BufferTooSmall {
+                needed_at_most: MAX_COBS_FRAME,
+                got: MAX_COBS_FRAME - 1
+            })
+        );
+        // The frame of a MAX_FRAME payload reads back through a reader of exactly
+        // MAX_COBS_FRAME bytes.
+        let got = DefaultFrameReader::new()
+            .next_payload(&mut &exact[..])
+            .map(|r| r.map(<[u8]>::to_vec));
+        assert_eq!(got, Some(Ok(std::vec![0x55u8; MAX_FRAME])));
     }
 
     #[test]

@@ -192,6 +192,6 @@ mod tests {
         assert_eq!(StateChunk::MAX_ENCODED_SIZE, 177);
         assert_eq!(Message::MAX_ENCODED_SIZE, 178);
         assert_eq!(crate::MAX_FRAME, 178);
-        assert_eq!(crate::MAX_COBS_FRAME, 180);
+        assert_eq!(crate::MAX_COBS_FRAME, 184);
     }
 }

@@ -45,17 +45,34 @@ fn fuzz_oracle_passes_on_every_seed() {
     }
 }
 
+/// Also: no strict prefix of a COBS seed without its last body byte, and no change of
+/// one of its bytes, is accepted by `decode_cobs` (the CRC under the COBS layer).
 #[test]
 fn fuzz_oracle_passes_on_prefixes_and_mutations_of_seeds() {
-    for (_, bytes) in corpus() {
+    for (name, bytes) in corpus() {
+        let cobs = name.ends_with(".cobs");
         for cut in 0..bytes.len() {
             check::check(&bytes[..cut]);
+            // `bytes[..len - 1]` is the whole body: a frame without its delimiter.
+            if cobs && cut + 1 < bytes.len() {
+                let mut copy = bytes[..cut].to_vec();
+                assert!(
+                    protocol::decode_cobs(&mut copy).is_err(),
+                    "{name} cut {cut}"
+                );
+            }
         }
         for i in 0..bytes.len() {
             for v in [0x00, 0x01, 0x7f, 0x80, 0xff, bytes[i] ^ 0x01] {
                 let mut m = bytes.clone();
                 m[i] = v;
                 check::check(&m);
+                if cobs && v != bytes[i] {
+                    assert!(
+                        protocol::decode_cobs(&mut m).is_err(),
+                        "{name}: byte {i} = {v:#04x} accepted"
+                    );
+                }
             }
         }
     }

@@ -40,19 +40,29 @@ const GOLDEN: [(&str, &str); 10] = [
     ("fault", "09 01 e9 07 e8 07"),
 ];
 
-/// COBS frames (delimiter included) of two of them, as printed in docs/PROTOCOL.md.
+/// Byte-link frames (`COBS(postcard ‖ crc32 LE) ‖ 00`, delimiter included) of three of
+/// them, as printed in docs/PROTOCOL.md §7. Cross-checked outside Rust (Python's
+/// `zlib.crc32` and a hand-written COBS encoder over the `GOLDEN` bytes above).
 const GOLDEN_COBS: [(&str, &str); 3] = [
     (
         "hello",
         "01 16 01 e4 ec c1 f5 08 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 05 \
-         cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 02 2a 00",
+         cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 06 2a e7 fa 96 \
+         3f 00",
     ),
     (
         "sensor",
         "06 02 e8 07 04 01 01 03 01 04 01 03 80 3f 01 01 02 3f 01 03 80 3e 01 01 03 3e \
-         02 01 01 01 01 01 04 40 3f 01 01 03 80 3f 00",
+         02 01 01 01 01 01 04 40 3f 01 01 07 80 3f 8c be 45 53 00",
     ),
-    ("shutdown", "02 08 00"),
+    ("shutdown", "06 08 bf 67 d9 dc 00"),
+];
+
+/// The CRC-32 of the postcard bytes of the `GOLDEN_COBS` messages (zlib's `crc32`).
+const GOLDEN_CRC: [(&str, u32); 3] = [
+    ("hello", 0x3f96_fae7),
+    ("sensor", 0x5345_be8c),
+    ("shutdown", 0xdcd9_67bf),
 ];
 
 fn unhex(s: &str) -> Vec<u8> {
@@ -74,7 +84,8 @@ fn golden_constants_are_pinned() {
     assert_eq!(PROTOCOL_VERSION, 1);
     assert_eq!(SCHEMA_ID, 0x8eb0_7664, "SCHEMA text changed");
     assert_eq!(MAX_FRAME, 178);
-    assert_eq!(MAX_COBS_FRAME, 180);
+    assert_eq!(MAX_COBS_FRAME, 184);
+    assert_eq!(CRC_LEN, 4);
     assert_eq!(
         (MAX_BUMP, MAX_RANGE, MAX_LIGHT, MAX_EXTRA),
         (8, 12, 4, 4),
@@ -119,6 +130,55 @@ fn golden_cobs_frames_are_pinned() {
         let mut reader = DefaultFrameReader::new();
         let got: Vec<_> = reader.feed(&want).collect();
         assert_eq!(got, [Ok(msg)]);
+    }
+}
+
+/// COBS decoding written out naively (code byte, run, implied zero), independent of the
+/// crate's `cobs` dependency.
+fn naive_uncobs(frame: &[u8]) -> Vec<u8> {
+    let body = frame
+        .strip_suffix(&[0])
+        .expect("frame ends with its delimiter");
+    assert!(!body.contains(&0), "no zero inside a frame");
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < body.len() {
+        let code = usize::from(body[i]);
+        out.extend(&body[i + 1..i + code]);
+        i += code;
+        if code != 0xff && i < body.len() {
+            out.push(0);
+        }
+    }
+    out
+}
+
+#[test]
+fn golden_cobs_frames_are_postcard_and_its_crc() {
+    for ((name, hex), (cname, crc)) in GOLDEN_COBS.iter().zip(GOLDEN_CRC) {
+        assert_eq!(*name, cname);
+        let body = naive_uncobs(&unhex(hex));
+        let postcard = enc(&golden_message(name));
+        assert_eq!(body.len(), postcard.len() + CRC_LEN, "{name}");
+        assert_eq!(&body[..postcard.len()], &postcard[..], "{name}");
+        assert_eq!(&body[postcard.len()..], crc.to_le_bytes(), "{name}");
+        assert_eq!(crc32(&postcard), crc, "{name}");
+        // A frame of fewer than 254 bytes is always 2 bytes longer than its body.
+        assert_eq!(unhex(hex).len(), body.len() + 2, "{name}");
+    }
+}
+
+#[test]
+fn golden_cobs_payload_is_the_postcard_bytes() {
+    for (name, hex) in GOLDEN_COBS {
+        let frame = unhex(hex);
+        let mut reader = DefaultFrameReader::new();
+        let mut input = &frame[..];
+        let got = reader
+            .next_payload(&mut input)
+            .map(|r| r.map(<[u8]>::to_vec));
+        assert_eq!(got, Some(Ok(enc(&golden_message(name)))), "{name}");
+        assert!(input.is_empty());
     }
 }
 

@@ -20,6 +20,8 @@ fn largest_instance_of_every_variant_meets_its_bound_exactly() {
             msg.name()
         );
         assert!(n <= MAX_FRAME, "{} exceeds MAX_FRAME", msg.name());
+        // Under 254 bytes COBS adds exactly one byte: postcard + CRC + code + delimiter.
+        assert_eq!(enc_cobs(msg).len(), n + CRC_LEN + 2, "{}", msg.name());
         assert!(enc_cobs(msg).len() <= MAX_COBS_FRAME);
         assert_eq!(decode(&enc(msg)).as_ref(), Ok(msg));
     }
@@ -29,6 +31,40 @@ fn largest_instance_of_every_variant_meets_its_bound_exactly() {
         Some(MAX_FRAME),
         "MAX_FRAME is reached by some variant"
     );
+    let largest_cobs = msgs.iter().map(|m| enc_cobs(m).len()).max();
+    assert_eq!(
+        largest_cobs,
+        Some(MAX_COBS_FRAME),
+        "MAX_COBS_FRAME is reached by some variant"
+    );
+}
+
+#[test]
+fn max_cobs_frame_is_max_frame_with_crc_cobs_and_delimiter() {
+    assert_eq!(MAX_COBS_FRAME, MAX_FRAME + CRC_LEN + 1 + 1);
+    assert_eq!(MAX_COBS_FRAME, 184);
+}
+
+#[test]
+fn encode_payload_refuses_a_payload_over_max_frame() {
+    let mut buf = [0u8; 1024];
+    for len in [MAX_FRAME + 1, MAX_FRAME + 100, 300, 1000] {
+        let payload = vec![0x55u8; len];
+        assert!(
+            matches!(
+                encode_payload(&payload, &mut buf),
+                Err(EncodeError::NotAMessage { .. })
+            ),
+            "{len}-byte payload"
+        );
+    }
+    // The largest message's postcard bytes fit exactly MAX_COBS_FRAME.
+    let chunk = enc(&largest_messages()[5]);
+    assert_eq!(chunk.len(), MAX_FRAME);
+    let mut exact = [0u8; MAX_COBS_FRAME];
+    assert_eq!(encode_payload(&chunk, &mut exact), Ok(MAX_COBS_FRAME));
+    assert_eq!(exact.to_vec(), enc_cobs(&largest_messages()[5]));
+    assert!(encode_payload(&chunk, &mut exact[..MAX_COBS_FRAME - 1]).is_err());
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Property tests: round trips, arbitrary input never panics, truncation is always an
-//! error, COBS streams survive arbitrary splitting and corruption.
+//! error, COBS streams survive arbitrary splitting and corruption, and the CRC under the
+//! COBS layer keeps any bit flip or truncation from being decoded as a message.
 
 mod common;
 
@@ -171,6 +172,79 @@ proptest! {
         prop_assert!(got.len() >= tail.len());
         prop_assert_eq!(&got[got.len() - tail.len()..], &tail[..]);
     }
+
+    /// Random bit flips anywhere in a stream of frames (delimiters included): the reader
+    /// yields exactly the messages of the frames no flip touched (a frame is also lost
+    /// when the delimiter in front of it was flipped, as it merged with the one before),
+    /// in order, and an error for everything else; never a message that was not sent.
+    #[test]
+    fn bit_flips_never_yield_a_message_that_was_not_sent(
+        msgs in proptest::collection::vec(arb_message(any_bits_f32()), 1..8),
+        flips in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..8), 1..6),
+        cuts in proptest::collection::vec(1usize..64, 1..6),
+    ) {
+        let frames: Vec<Vec<u8>> = msgs.iter().map(enc_cobs).collect();
+        let clean: Vec<u8> = frames.concat();
+        let mut stream = clean.clone();
+        for (pos, bit) in &flips {
+            stream[pos.index(clean.len())] ^= 1 << bit;
+        }
+        // A closing delimiter, in case the last one was flipped.
+        stream.push(0);
+        let touched = |range: core::ops::Range<usize>| range.into_iter().any(|i| stream[i] != clean[i]);
+        let mut start = 0;
+        let mut intact = Vec::new();
+        for (i, f) in frames.iter().enumerate() {
+            let end = start + f.len();
+            let front = if start == 0 { 0 } else { start - 1 };
+            if !touched(front..end) {
+                intact.push(msgs[i].clone());
+            }
+            start = end;
+        }
+        let mut reader = DefaultFrameReader::new();
+        let mut got = Vec::new();
+        let mut rest = &stream[..];
+        let mut i = 0;
+        while !rest.is_empty() {
+            let n = cuts[i % cuts.len()].min(rest.len());
+            let (piece, tail) = rest.split_at(n);
+            got.extend(reader.feed(piece));
+            rest = tail;
+            i += 1;
+        }
+        let delivered: Vec<Message> = got.iter().filter_map(|r| r.clone().ok()).collect();
+        // Compare encodings: NaN payloads make `Message: PartialEq` unusable here.
+        let bytes = |ms: &[Message]| ms.iter().map(enc).collect::<Vec<_>>();
+        prop_assert_eq!(bytes(&delivered), bytes(&intact));
+        for r in &got {
+            if let Err(e) = r {
+                prop_assert!(
+                    matches!(
+                        e,
+                        DecodeError::BadCrc { .. }
+                            | DecodeError::BadCobs { .. }
+                            | DecodeError::FrameTooLong { .. }
+                    ),
+                    "{:?}", e
+                );
+            }
+        }
+        prop_assert_eq!(reader.pending(), 0);
+    }
+
+    /// Any strict prefix of a frame, closed by a delimiter, is never a message.
+    #[test]
+    fn truncated_cobs_frames_are_never_messages(msg in arb_message(any_bits_f32())) {
+        let frame = enc_cobs(&msg);
+        for cut in 0..frame.len() - 1 {
+            let mut f = frame[..cut].to_vec();
+            f.push(0);
+            let got: Vec<_> = DefaultFrameReader::new().feed(&f).collect();
+            prop_assert!(got.iter().all(Result::is_err), "prefix of {}: {:?}", cut, got);
+            prop_assert!(decode_cobs(&mut f).is_err());
+        }
+    }
 }
 
 #[test]
@@ -183,4 +257,110 @@ fn golden_messages_round_trip_through_cobs_reader() {
     let got: Vec<_> = reader.feed(&stream).collect();
     let want: Vec<_> = golden_messages().into_iter().map(|(_, m)| Ok(m)).collect();
     assert_eq!(got, want);
+}
+
+/// The frames of every golden message, with their names.
+fn golden_frames() -> Vec<(&'static str, Vec<u8>)> {
+    golden_messages()
+        .into_iter()
+        .map(|(n, m)| (n, enc_cobs(&m)))
+        .collect()
+}
+
+/// Feeds `bytes` and a closing delimiter to a fresh reader; returns every result.
+fn read_all(bytes: &[u8]) -> Vec<Result<Message, DecodeError>> {
+    let mut reader = DefaultFrameReader::new();
+    let mut got: Vec<_> = reader.feed(bytes).collect();
+    got.extend(reader.feed(&[0]));
+    got
+}
+
+/// Exhaustive: every single bit flip anywhere in every golden frame (delimiter
+/// included) is refused. A flip that makes a zero splits the frame in two, a flip of the
+/// delimiter merges it with the closing `0x00` fed after it; either way every piece is
+/// `BadCrc` or `BadCobs`, never a message.
+#[test]
+fn every_single_bit_flip_of_every_golden_frame_is_refused() {
+    let (mut crc, mut cobs, mut split) = (0, 0, 0);
+    for (name, frame) in golden_frames() {
+        for i in 0..frame.len() {
+            for bit in 0..8 {
+                let mut f = frame.clone();
+                f[i] ^= 1 << bit;
+                let got = read_all(&f);
+                assert!(
+                    !got.is_empty(),
+                    "{name} byte {i} bit {bit}: nothing reported"
+                );
+                if f[..f.len() - 1].contains(&0) {
+                    split += 1;
+                }
+                for r in &got {
+                    match r {
+                        Err(DecodeError::BadCrc { .. }) => crc += 1,
+                        Err(DecodeError::BadCobs { .. }) => cobs += 1,
+                        other => panic!("{name} byte {i} bit {bit}: {other:?}"),
+                    }
+                }
+                let mut copy = f.clone();
+                assert!(
+                    decode_cobs(&mut copy).is_err(),
+                    "{name} byte {i} bit {bit}: decode_cobs accepted it"
+                );
+            }
+        }
+    }
+    // Every kind of outcome occurs (the test is not vacuous).
+    assert!(crc > 0 && cobs > 0 && split > 0, "{crc} {cobs} {split}");
+}
+
+/// Exhaustive: every strict prefix of every golden frame, closed by a delimiter, is
+/// refused (the empty prefix is a flush: nothing at all).
+#[test]
+fn every_truncation_of_every_golden_frame_is_refused() {
+    for (name, frame) in golden_frames() {
+        let body = &frame[..frame.len() - 1];
+        assert_eq!(
+            read_all(body).len(),
+            1,
+            "{name}: the whole body is one frame"
+        );
+        assert!(read_all(&body[..0]).is_empty());
+        for cut in 1..body.len() {
+            let got = read_all(&body[..cut]);
+            assert_eq!(got.len(), 1, "{name} cut {cut}");
+            assert!(
+                matches!(
+                    got[0],
+                    Err(DecodeError::BadCrc { .. } | DecodeError::BadCobs { .. })
+                ),
+                "{name} cut {cut}: {:?}",
+                got[0]
+            );
+        }
+    }
+}
+
+/// A frame cut short and followed by the next frame (its delimiter lost): the merged
+/// frame is refused, the frame after it arrives.
+#[test]
+fn a_frame_that_lost_its_delimiter_takes_only_the_next_frame_with_it() {
+    let frames = golden_frames();
+    for w in frames.windows(3) {
+        let mut stream = w[0].1[..w[0].1.len() - 1].to_vec();
+        stream.extend(&w[1].1);
+        stream.extend(&w[2].1);
+        let got = read_all(&stream);
+        assert_eq!(got.len(), 2, "{} + {}", w[0].0, w[1].0);
+        assert!(got[0].is_err());
+        assert_eq!(got[1], Ok(golden_message_named(w[2].0)));
+    }
+}
+
+fn golden_message_named(name: &str) -> Message {
+    golden_messages()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, m)| m)
+        .expect("named golden message")
 }

@@ -195,3 +195,71 @@ pub fn assert_firmwares_gone_and_clean(seen: &[(u32, Vec<String>)]) {
         assert!(left.is_empty(), "run {} left {left:?}", cfg.run);
     }
 }
+
+/// The freestanding firmware image, built (or brought up to date) once per test binary
+/// with `$CARGO build --profile image -p firmware-image --bins` (on its own: see
+/// firmware/image/README.md). Returns its directory, `<target>/image`.
+///
+/// # Panics
+/// If it cannot be built (the test cannot run without it).
+pub fn image_dir() -> PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let status = Command::new(cargo)
+            .args([
+                "build",
+                "--profile",
+                "image",
+                "-p",
+                "firmware-image",
+                "--bins",
+            ])
+            .status()
+            .expect("cannot run cargo to build the freestanding image");
+        assert!(status.success(), "building the freestanding image failed");
+        let image = host_sim::link::stream::find_image()
+            .expect("the freestanding image is still missing after building it");
+        image.parent().expect("image has a directory").to_path_buf()
+    })
+    .clone()
+}
+
+/// The freestanding image with every controller kind (`firmware-image`).
+pub fn image_bin() -> PathBuf {
+    image_dir().join(host_sim::link::stream::IMAGE_BIN)
+}
+
+/// Byte-stream options for tests: the board `board`, stderr captured, deadlines
+/// generous for a loaded 2-core machine (a late reply is re-sent, which the board
+/// answers from its cache: harmless).
+pub fn stream_options(board: PathBuf) -> host_sim::link::StreamOptions {
+    host_sim::link::StreamOptions {
+        board: Some(board),
+        runner: Some(firmware_bin()),
+        give_up_after: std::time::Duration::from_secs(20),
+        ..host_sim::link::StreamOptions::default()
+    }
+}
+
+/// Asserts that two runs of the same spec are the same run, bit for bit (ticks,
+/// signals, modules, motor bits, trajectory, handshake).
+///
+/// # Panics
+/// When they differ (the message names what).
+pub fn assert_same_run(a: &host_sim::link::RunResult, b: &host_sim::link::RunResult, what: &str) {
+    assert_eq!(a.ticks, b.ticks, "{what}: ticks differ");
+    assert_eq!(a.success, b.success, "{what}: success differs");
+    assert_eq!(a.light_ticks, b.light_ticks, "{what}: light ticks differ");
+    assert_eq!(a.signals, b.signals, "{what}: signals differ");
+    assert_eq!(a.verdicts, b.verdicts, "{what}: verdicts differ");
+    assert_eq!(a.modules, b.modules, "{what}: modules differ");
+    assert_eq!(a.motor, b.motor, "{what}: motor bits differ");
+    assert_eq!(a.bumps, b.bumps, "{what}: bumps differ");
+    assert_eq!(
+        trajectory_bits(a),
+        trajectory_bits(b),
+        "{what}: trajectories differ"
+    );
+    assert_eq!(a.ack, b.ack, "{what}: handshakes differ");
+}

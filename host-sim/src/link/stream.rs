@@ -258,9 +258,12 @@ impl LinkStats {
 /// How a [`StreamTransport`] runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StreamOptions {
-    /// The board binary (`None`: [`find_board`] for a pipe, the `firmware` runner for a
-    /// pty).
+    /// The board binary of a pipe (`None`: [`find_board`]).
     pub board: Option<PathBuf>,
+    /// The `firmware` runner a pty starts in `--serial` mode (`None`:
+    /// [`super::shm::find_firmware`], i.e. `--firmware` / `$CRILL_FIRMWARE` / next to
+    /// this executable).
+    pub runner: Option<PathBuf>,
     /// Emulated UART rate in baud on pipe and pty links (`None`: as fast as the pipe).
     pub baud: Option<u32>,
     /// Damage done to the bytes (`None`: a clean link).
@@ -284,6 +287,7 @@ impl Default for StreamOptions {
     fn default() -> Self {
         StreamOptions {
             board: None,
+            runner: None,
             baud: None,
             faults: None,
             first_deadline: Duration::from_millis(5),
@@ -386,7 +390,14 @@ pub fn answers(request: &Message, reply: &Message) -> bool {
     use Message as M;
     match (request, reply) {
         (M::Sensor(f), M::Motor(m)) => m.tick == f.tick,
-        (M::Sensor(f), M::Fault(x)) => x.tick == f.tick && x.code != FaultCode::BadFrame,
+        // A `BadFrame` fault answers a sensor frame only when it reports the frame's
+        // counts (it carries the frame's tick); one reporting an undecodable frame
+        // carries the board's last tick and answers some damaged bytes, not us.
+        (M::Sensor(f), M::Fault(x)) => {
+            x.tick == f.tick
+                && (x.code != FaultCode::BadFrame
+                    || x.detail & firmware::control_loop::SHAPE_FAULT != 0)
+        }
         (M::Hello(_) | M::Reset { .. }, M::HelloAck(_)) => true,
         (M::Hello(_) | M::Reset { .. }, M::Fault(x)) => matches!(
             x.code,
@@ -610,10 +621,7 @@ impl StreamTransport {
                 }
             }
             Carrier::Pty => {
-                let bin = match &self.opts.board {
-                    Some(b) => b.clone(),
-                    None => super::shm::find_firmware(None)?,
-                };
+                let bin = super::shm::find_firmware(self.opts.runner.as_deref())?;
                 let (master, mut slave) =
                     TTYPort::pair().map_err(|e| other("cannot open a pseudo-terminal pair", e))?;
                 // The runner opens the slave by name; we keep our handle until it has
