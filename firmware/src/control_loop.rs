@@ -79,6 +79,23 @@ pub trait Build: Controller + Sized {
         cfg: &protocol::ControllerConfig,
         seed: u64,
     ) -> Result<Self, ConfigError>;
+
+    /// Builds the controller of `kind` into `slot` (what a `Hello` does): the same
+    /// controller as [`Build::build`]. The default moves `build`'s result in; a type
+    /// that can build in the storage `slot` already has overrides it (a board's stack
+    /// then never holds a second controller).
+    ///
+    /// # Errors
+    /// As [`Build::build`]; `slot` is then unchanged.
+    fn build_into(
+        slot: &mut Option<Self>,
+        kind: ControllerKind,
+        cfg: &protocol::ControllerConfig,
+        seed: u64,
+    ) -> Result<(), ConfigError> {
+        *slot = Some(Self::build(kind, cfg, seed)?);
+        Ok(())
+    }
 }
 
 impl Build for AnyController {
@@ -88,6 +105,15 @@ impl Build for AnyController {
         seed: u64,
     ) -> Result<Self, ConfigError> {
         AnyController::new(kind, cfg, seed)
+    }
+
+    fn build_into(
+        slot: &mut Option<Self>,
+        kind: ControllerKind,
+        cfg: &protocol::ControllerConfig,
+        seed: u64,
+    ) -> Result<(), ConfigError> {
+        AnyController::build_into(slot, kind, cfg, seed)
     }
 }
 
@@ -248,6 +274,20 @@ const TAG_STATE_READ: u32 = 4;
 const TAG_STATE_CHUNK: u32 = 5;
 const TAG_RESET: u32 = 7;
 
+/// [`decode`], out of line: the decoder's temporaries are off the stack again before
+/// the request is handled.
+#[inline(never)]
+fn decode_request(frame: &[u8]) -> Result<Message, DecodeError> {
+    decode(frame)
+}
+
+/// [`encode`] into `buf`, out of line (its temporaries live only while it runs);
+/// `None` if the message does not fit (cannot happen with `MAX_FRAME` bytes).
+#[inline(never)]
+fn encode_reply(m: &Message, buf: &mut [u8]) -> Option<usize> {
+    encode(m, buf).ok()
+}
+
 fn fault(code: FaultCode, tick: u32, detail: u32) -> Message {
     Message::Fault(Fault::new(code, tick, detail))
 }
@@ -274,7 +314,7 @@ fn sensor_digest(f: &SensorFrame) -> u32 {
 }
 
 /// Marker bit of a `BadFrame` detail that reports wrong sensor counts (bit 31; decode
-/// errors use 1..=9).
+/// errors use 1..=10).
 pub const SHAPE_FAULT: u32 = 1 << 31;
 
 /// The counts of a sensor frame, packed `bump << 24 | range << 16 | light << 8 | extra`
@@ -353,6 +393,7 @@ impl<C: Build> ControlLoop<C> {
         Message::HelloAck(HelloAck::new(c.kind(), words, chunks))
     }
 
+    #[inline(never)]
     fn on_hello(&mut self, h: &Hello) -> Message {
         if h.version != PROTOCOL_VERSION {
             bump(&mut self.counters.refused_hellos);
@@ -362,16 +403,18 @@ impl<C: Build> ControlLoop<C> {
             bump(&mut self.counters.refused_hellos);
             return fault(FaultCode::SchemaMismatch, 0, SCHEMA_ID);
         }
-        match C::build(h.controller, &h.config, h.seed) {
-            Ok(c) => {
-                let reply = Self::ack(&c);
-                self.ctrl = Some(c);
+        match C::build_into(&mut self.ctrl, h.controller, &h.config, h.seed) {
+            Ok(()) => {
                 self.hello = Some(*h);
                 self.restore = None;
                 self.replay = None;
                 self.state_ok = true;
                 self.last_tick = 0;
-                reply
+                match &self.ctrl {
+                    Some(c) => Self::ack(c),
+                    // Cannot happen: `build_into` succeeded, so the slot holds it.
+                    None => fault(FaultCode::NotReady, 0, 0),
+                }
             }
             Err(e) => {
                 bump(&mut self.counters.refused_hellos);
@@ -381,6 +424,7 @@ impl<C: Build> ControlLoop<C> {
         }
     }
 
+    #[inline(never)]
     fn on_sensor(&mut self, f: &SensorFrame) -> Message {
         let Some(ctrl) = self.ctrl.as_mut() else {
             bump(&mut self.counters.not_ready);
@@ -402,10 +446,12 @@ impl<C: Build> ControlLoop<C> {
             bump(&mut self.counters.out_of_sequence);
             return fault(FaultCode::OutOfSequence, f.tick, expected);
         }
-        let inputs = match Inputs::from_frame(f, ctrl.sensor_shape()) {
+        // Matched by reference: the inputs are not moved (copied) out of the result.
+        let shaped = Inputs::from_frame(f, ctrl.sensor_shape());
+        let inputs = match &shaped {
             Ok((inputs, changed)) => {
                 self.counters.sanitised_values =
-                    self.counters.sanitised_values.saturating_add(changed);
+                    self.counters.sanitised_values.saturating_add(*changed);
                 inputs
             }
             Err(e) => {
@@ -417,18 +463,27 @@ impl<C: Build> ControlLoop<C> {
                 );
             }
         };
-        let step = ctrl.step(&inputs);
+        let step = ctrl.step(inputs);
         self.last_tick = f.tick;
         bump(&mut self.counters.ticks);
-        let reply = MotorCommand {
+        // The reply is built twice from `step` (cached, and straight into the return
+        // place) rather than built once and copied.
+        self.replay = Some((
+            sensor_digest(f),
+            MotorCommand {
+                tick: f.tick,
+                motor: step.motor,
+                telemetry: step.telemetry.clone(),
+            },
+        ));
+        Message::Motor(MotorCommand {
             tick: f.tick,
             motor: step.motor,
             telemetry: step.telemetry,
-        };
-        self.replay = Some((sensor_digest(f), reply.clone()));
-        Message::Motor(reply)
+        })
     }
 
+    #[inline(never)]
     fn on_state_read(&mut self, index: u16) -> Message {
         let Some(ctrl) = self.ctrl.as_ref() else {
             bump(&mut self.counters.not_ready);
@@ -457,6 +512,14 @@ impl<C: Build> ControlLoop<C> {
         })
     }
 
+    /// Whether the state's words at `c`'s place are `c`'s words.
+    fn holds(ctrl: &C, c: &StateChunk) -> bool {
+        let mut cur = [0u32; CHUNK_WORDS];
+        let n = ctrl.read_words(c.first_word() as u32, &mut cur);
+        cur.get(..n) == Some(c.data.as_slice())
+    }
+
+    #[inline(never)]
     fn on_state_chunk(&mut self, c: &StateChunk) -> Message {
         let Some(ctrl) = self.ctrl.as_mut() else {
             bump(&mut self.counters.not_ready);
@@ -467,10 +530,14 @@ impl<C: Build> ControlLoop<C> {
             bump(&mut self.counters.bad_state);
             return fault(FaultCode::BadState, self.last_tick, u32::from(c.index));
         }
-        if self.restore.is_none() && self.state_ok && ctrl.state_crc() == c.crc {
+        if self.restore.is_none()
+            && self.state_ok
+            && ctrl.state_crc() == c.crc
+            && Self::holds(ctrl, c)
+        {
             // A repeat of a chunk of the restore that just completed (a retry over a
-            // lossy link): the state already is that checkpoint; writing the chunk
-            // again would start a new, incomplete restore.
+            // lossy link): the state already is that checkpoint, word for word;
+            // writing the chunk again would start a new, incomplete restore.
             bump(&mut self.counters.repeats);
             return Message::StateAck {
                 index: c.index,
@@ -517,6 +584,7 @@ impl<C: Build> ControlLoop<C> {
         }
     }
 
+    #[inline(never)]
     fn on_reset(&mut self, seed: u64) -> Message {
         let (Some(ctrl), Some(h)) = (self.ctrl.as_mut(), self.hello.as_mut()) else {
             bump(&mut self.counters.not_ready);
@@ -547,12 +615,14 @@ impl<C: Build> ControlLoop<C> {
     }
 
     fn dispatch(&mut self, request: &Message) -> Option<Message> {
-        Some(match request {
-            Message::Hello(h) => self.on_hello(h),
-            Message::Sensor(f) => self.on_sensor(f),
-            Message::StateRead { index } => self.on_state_read(*index),
-            Message::StateChunk(c) => self.on_state_chunk(c),
-            Message::Reset { seed } => self.on_reset(*seed),
+        // Each handler's reply is returned straight into the caller's `Option` (no
+        // copy through a temporary).
+        match request {
+            Message::Hello(h) => Some(self.on_hello(h)),
+            Message::Sensor(f) => Some(self.on_sensor(f)),
+            Message::StateRead { index } => Some(self.on_state_read(*index)),
+            Message::StateChunk(c) => Some(self.on_state_chunk(c)),
+            Message::Reset { seed } => Some(self.on_reset(*seed)),
             Message::Shutdown => {
                 self.ctrl = None;
                 self.hello = None;
@@ -560,21 +630,21 @@ impl<C: Build> ControlLoop<C> {
                 self.replay = None;
                 self.state_ok = true;
                 self.shutdown = true;
-                Message::Shutdown
+                Some(Message::Shutdown)
             }
             Message::Fault(_) => {
                 bump(&mut self.counters.faults_received);
-                return None;
+                None
             }
             Message::HelloAck(_) | Message::Motor(_) | Message::StateAck { .. } => {
                 bump(&mut self.counters.out_of_sequence);
-                fault(
+                Some(fault(
                     FaultCode::OutOfSequence,
                     self.last_tick,
                     u32::from(request.tag()),
-                )
+                ))
             }
-        })
+        }
     }
 
     /// Decodes `frame`, handles it, encodes the reply into `reply`. A frame that does
@@ -595,18 +665,37 @@ impl<C: Build> ControlLoop<C> {
                 needed: MAX_FRAME,
             });
         }
-        bump(&mut self.counters.frames);
-        let answer = match decode(frame) {
-            Ok(msg) => self.dispatch(&msg),
-            Err(e) => {
-                bump(&mut self.counters.rejected_frames);
-                Some(Message::Fault(DecodeError::fault(&e, self.last_tick)))
-            }
-        };
-        match answer {
+        match self.answer_frame(frame) {
             // `reply` holds MAX_FRAME bytes, which fits every message.
             Some(m) => Ok(encode(&m, reply).ok()),
             None => Ok(None),
+        }
+    }
+
+    /// Decodes `frame` and answers it: [`ControlLoop::handle_frame`] before encoding.
+    fn answer_frame(&mut self, frame: &[u8]) -> Option<Message> {
+        bump(&mut self.counters.frames);
+        // Matched by reference: the request is not moved (copied) out of the result.
+        match &decode_request(frame) {
+            Ok(msg) => self.dispatch(msg),
+            Err(e) => {
+                bump(&mut self.counters.rejected_frames);
+                Some(Message::Fault(DecodeError::fault(e, self.last_tick)))
+            }
+        }
+    }
+
+    /// What [`ControlLoop::run`] does with a received frame: answers the request in
+    /// `buf[..n]` and encodes the reply into `buf` (the request is decoded into a
+    /// `Message` first, which owns its data). `None`: no reply is due. Out of line:
+    /// the request and the reply live in this frame only, not in the caller's.
+    #[inline(never)]
+    fn serve_frame(&mut self, buf: &mut [u8; MAX_FRAME], n: usize) -> Option<usize> {
+        let answer = self.answer_frame(buf.get(..n).unwrap_or(buf));
+        // `buf` holds MAX_FRAME bytes, which fits every message.
+        match &answer {
+            Some(m) => encode_reply(m, buf),
+            None => None,
         }
     }
 
@@ -615,11 +704,12 @@ impl<C: Build> ControlLoop<C> {
     /// ([`Exit::Link`]) or the idle limit is reached ([`Exit::Idle`]). Receive
     /// timeouts (`Ok(None)`) are otherwise ignored.
     pub fn run<L: Link>(&mut self, link: &mut L) -> Exit<L::Error> {
-        let mut rx = [0u8; MAX_FRAME];
-        let mut tx = [0u8; MAX_FRAME];
+        // One buffer for the request and the reply: the request is decoded into a
+        // `Message` (which owns its data) before the reply is encoded.
+        let mut buf = [0u8; MAX_FRAME];
         let mut idle = 0u32;
         loop {
-            let n = match link.recv(&mut rx) {
+            let n = match link.recv(&mut buf) {
                 Ok(Some(n)) => n,
                 Ok(None) => {
                     idle = idle.saturating_add(1);
@@ -633,17 +723,11 @@ impl<C: Build> ControlLoop<C> {
                 Err(e) => return Exit::Link(e),
             };
             idle = 0;
-            let frame = rx.get(..n).unwrap_or(&rx);
             self.shutdown = false;
-            match self.handle_frame(frame, &mut tx) {
-                Ok(Some(len)) => {
-                    if let Err(e) = link.send(tx.get(..len).unwrap_or(&tx)) {
-                        return Exit::Link(e);
-                    }
-                }
-                Ok(None) => {}
-                // Cannot happen: `tx` holds MAX_FRAME bytes.
-                Err(_) => {}
+            if let Some(len) = self.serve_frame(&mut buf, n)
+                && let Err(e) = link.send(buf.get(..len).unwrap_or(&buf))
+            {
+                return Exit::Link(e);
             }
             if self.shutdown {
                 self.shutdown = false;

@@ -276,6 +276,25 @@ impl Critic {
         })
     }
 
+    /// A placeholder critic, every field zero (a valid configuration, no memory), for
+    /// building a controller in place: its `init` replaces it with [`Critic::new`]'s.
+    pub(crate) const ZERO: Critic = Critic {
+        cfg: CriticConfig {
+            light_combine: Combine::Max,
+            range_combine: Combine::Max,
+            range_threshold: 0.0,
+            light_deadband: 0.0,
+            merge: SignalMerge::Priority,
+        },
+        memory: Memory {
+            valid: false,
+            contact: false,
+            range: None,
+            light: None,
+            selected: SensorType::Touch,
+        },
+    };
+
     /// The configuration in use.
     pub const fn config(&self) -> &CriticConfig {
         &self.cfg

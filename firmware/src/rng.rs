@@ -45,6 +45,11 @@ impl Rng {
         Self::from_state(splitmix_state(seed))
     }
 
+    /// The all-zero state, which xoshiro cannot leave: a placeholder for building a
+    /// controller in place (a constant of zero bytes), never drawn from: the
+    /// controller's `init` replaces it before its first tick.
+    pub(crate) const ZERO: Rng = Rng { s: [0; 4] };
+
     /// The full generator state (for checkpoints).
     pub const fn state(&self) -> [u32; 4] {
         self.s

@@ -51,7 +51,7 @@ pub enum Command {
     /// (`bench --json -`).
     Bench(crate::bench::BenchArgs),
     /// Live terminal viewer: watch the robot learn, drive it by hand, record runs
-    /// (`view [--world W] [--controller NAME] [--seed S] [--transport inproc|shm]`).
+    /// (`view [--world W] [--controller NAME] [--seed S] [--transport inproc|shm|pipe|pty|serial:PATH]`).
     View(Box<crate::view::ViewArgs>),
 }
 

@@ -5,7 +5,7 @@
 //! board holds for it (the firmware has no heap). `budget_bytes` is the budget the type
 //! is held to (2,048 for every ch. 6/7 controller; a compile-time assertion and a test
 //! in the firmware enforce it). `max_frame_bytes` is the largest protocol frame
-//! (`protocol::MAX_FRAME`), the size of each of the control loop's two frame buffers.
+//! (`protocol::MAX_FRAME`), the size of the control loop's frame buffer (request, then reply).
 //!
 //! # The board's figures, measured on the freestanding image
 //! Where the freestanding image of a controller is built (`firmware-image-<kind>`, one

@@ -15,9 +15,9 @@ mod rt;
 mod sys;
 mod uart;
 
-use firmware::control_loop::{ControlLoop, Exit};
+use firmware::control_loop::{ControlLoop, Counters, Exit};
 use firmware::controllers::AnyController;
-use firmware::link::{StreamError, StreamLink};
+use firmware::link::{StreamError, StreamLink, StreamStats};
 
 use crate::report::Line;
 use crate::uart::{Fd01, FdError};
@@ -84,10 +84,19 @@ fn board_main() -> ! {
             Exit::Idle { timeouts } => break Reason::Idle(timeouts),
         }
     };
+    report_and_exit(&reason, cl.counters(), link.stats())
+}
+
+/// The exit report, then exit. Out of line, and the stack is measured first: the line
+/// buffer is then neither part of the board main's frame (below which every frame is
+/// handled) nor counted in the high-water mark.
+#[inline(never)]
+fn report_and_exit(reason: &Reason, counters: &Counters, stats: &StreamStats) -> ! {
+    let used = stack_used();
     let mut line = Line::new();
-    report::head(&mut line, stack_used());
+    report::head(&mut line, used);
     reason.write(&mut line);
-    report::tail(&mut line, cl.counters(), link.stats());
+    report::tail(&mut line, counters, stats);
     line.emit();
     sys::exit(reason.status())
 }

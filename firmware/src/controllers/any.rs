@@ -10,8 +10,8 @@ use protocol::{ControllerConfig, ControllerKind};
 
 use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
-    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, Inputs, Me, Meeden,
-    MergeV1, MergeV2, SensorShape, StateError, Step, WIDE_BUDGET_BYTES, WeightBlock,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, InPlace, Inputs, Me,
+    Meeden, MergeV1, MergeV2, SensorShape, StateError, Step, WIDE_BUDGET_BYTES, WeightBlock,
 };
 
 /// One entry of [`AnyController::FOOTPRINT`].
@@ -65,6 +65,42 @@ macro_rules! any_controller {
             ) -> Result<AnyController, ConfigError> {
                 $( if kind == $kind {
                     return <$ty>::new(cfg, seed).map(AnyController::$variant);
+                } )+
+                Err(ConfigError::KindNotAvailable(kind))
+            }
+
+            /// Builds the controller of `kind` into `slot`, in the storage it already
+            /// has: the same controller as [`AnyController::new`] returns, with no
+            /// temporary of the controller's size on the stack (`new` returns ~3 KB by
+            /// value, and moving it into place copies it). The configuration is checked
+            /// first ([`InPlace::validate`]); if `slot` does not hold this kind it gets
+            /// the kind's [`InPlace::ZERO`] (a `memset` in place); then
+            /// [`InPlace::reinit`] initialises that in place.
+            ///
+            /// # Errors
+            /// As [`AnyController::new`]; `slot` is then unchanged.
+            pub fn build_into(
+                slot: &mut Option<AnyController>,
+                kind: ControllerKind,
+                cfg: &ControllerConfig,
+                seed: u64,
+            ) -> Result<(), ConfigError> {
+                $( if kind == $kind {
+                    /// Gives `slot` this kind's zero value, written in place. Out
+                    /// of line: its code only runs when this kind is built.
+                    #[inline(never)]
+                    fn blank_into(slot: &mut Option<AnyController>) {
+                        *slot = Some(AnyController::$variant(<$ty as InPlace>::ZERO));
+                    }
+                    <$ty as InPlace>::validate(cfg)?;
+                    if !matches!(slot, Some(AnyController::$variant(_))) {
+                        blank_into(slot);
+                    }
+                    return match slot {
+                        Some(AnyController::$variant(c)) => c.reinit(cfg, seed),
+                        // Cannot happen: the slot was just given this kind.
+                        _ => Err(ConfigError::KindNotAvailable(kind)),
+                    };
                 } )+
                 Err(ConfigError::KindNotAvailable(kind))
             }
@@ -139,8 +175,8 @@ impl Controller for AnyController {
         dispatch!(self, c => c.outputs())
     }
 
-    /// Re-initialises the same kind in place (use [`AnyController::new`] to change
-    /// kind).
+    /// Re-initialises the same kind in place (use [`AnyController::new`] or
+    /// [`AnyController::build_into`] to change kind).
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
         dispatch!(self, c => c.init(cfg, seed))
     }
@@ -193,6 +229,73 @@ mod tests {
         // Every kind of the protocol is offered.
         for k in ControllerKind::ALL {
             assert!(AnyController::is_available(k), "{k} not offered");
+        }
+    }
+
+    /// Steps `c` a few ticks on frames of its own shape (so it has memory, learnt
+    /// weights, a moved RNG).
+    fn run_a_little(c: &mut AnyController) {
+        let s = c.sensor_shape();
+        for t in 0..7u8 {
+            let v = f32::from(t) / 7.0;
+            let bump = [t % 2 == 0; 8];
+            let (inputs, _) = Inputs::new(
+                s,
+                &bump[..usize::from(s.bump)],
+                &[v; 12][..usize::from(s.range)],
+                &[1.0 - v; 4][..usize::from(s.light)],
+                &[v; 4][..usize::from(s.extra)],
+            )
+            .unwrap();
+            c.step(&inputs);
+        }
+    }
+
+    #[test]
+    fn build_into_builds_what_new_builds_whatever_the_slot_held() {
+        let cfg = ControllerConfig {
+            bias: true,
+            ..ControllerConfig::default()
+        };
+        for f in AnyController::FOOTPRINT {
+            let want = AnyController::new(f.kind, &cfg, 7).unwrap();
+            let mut slot = None;
+            AnyController::build_into(&mut slot, f.kind, &cfg, 7).unwrap();
+            assert_eq!(slot.as_ref(), Some(&want), "{} into an empty slot", f.kind);
+            // Over every kind (the same one too), after it ran a little.
+            for g in AnyController::FOOTPRINT {
+                let mut old = AnyController::new(g.kind, &ControllerConfig::default(), 3).unwrap();
+                run_a_little(&mut old);
+                let mut slot = Some(old);
+                AnyController::build_into(&mut slot, f.kind, &cfg, 7).unwrap();
+                assert_eq!(slot.as_ref(), Some(&want), "{} over {}", f.kind, g.kind);
+            }
+        }
+    }
+
+    #[test]
+    fn a_refused_build_into_leaves_the_slot_alone() {
+        let bad = ControllerConfig {
+            eta_reward: -1.0,
+            ..ControllerConfig::default()
+        };
+        let mut old =
+            AnyController::new(ControllerKind::MergeV1, &ControllerConfig::default(), 3).unwrap();
+        run_a_little(&mut old);
+        for f in AnyController::FOOTPRINT {
+            let want = AnyController::new(f.kind, &bad, 7).unwrap_err();
+            let mut slot = None;
+            assert_eq!(
+                AnyController::build_into(&mut slot, f.kind, &bad, 7),
+                Err(want)
+            );
+            assert_eq!(slot, None);
+            let mut slot = Some(old.clone());
+            assert_eq!(
+                AnyController::build_into(&mut slot, f.kind, &bad, 7),
+                Err(want)
+            );
+            assert_eq!(slot.as_ref(), Some(&old));
         }
     }
 }

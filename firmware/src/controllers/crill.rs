@@ -26,8 +26,8 @@ use protocol::{ControllerConfig, ControllerKind, ModuleTraining, Telemetry};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
-    BUDGET_BYTES, ConfigError, Controller, Inputs, Learning, SensorShape, Step, WeightBlock,
-    fingerprint, hvec, reinforcement_vec,
+    BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
+    WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec,
 };
 use crate::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
@@ -155,6 +155,22 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Crill<M, I> {
         })
     }
 
+    /// Every field zero: [`InPlace::ZERO`] (kind and `modal` too, which
+    /// [`InPlace::reinit`] sets).
+    const ZERO: Self = Crill {
+        modules: [M::ZERO, M::ZERO, M::ZERO],
+        critic: Critic::ZERO,
+        rng: Rng::ZERO,
+        learn: Learning::ZERO,
+        kind: ControllerKind::CrillMlp,
+        modal: false,
+        fingerprint: 0,
+        ticks: 0,
+        have_prev: false,
+        last: 0,
+        action: 0,
+    };
+
     /// The modules, in order touch, range, light.
     pub fn modules(&self) -> &[M; MODULES] {
         &self.modules
@@ -200,6 +216,20 @@ macro_rules! crill_new {
             /// [`ConfigError`] naming the first unusable configuration value.
             pub fn new(cfg: &ControllerConfig, seed: u64) -> Result<Self, ConfigError> {
                 Self::build($kind, $modal, cfg, seed)
+            }
+        }
+
+        impl InPlace for $ty {
+            const ZERO: Self = Crill::ZERO;
+
+            fn validate(cfg: &ControllerConfig) -> Result<(), ConfigError> {
+                crbp_parts(cfg).map(|_| ())
+            }
+
+            fn reinit(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
+                self.kind = $kind;
+                self.modal = $modal;
+                self.init(cfg, seed)
             }
         }
     };
@@ -281,11 +311,28 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
         OUTPUTS as u8
     }
 
+    /// In place: the same state as `build` (same checks first, same draws in the same
+    /// order), with no temporary of the controller's size.
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
-        *self = Self::build(self.kind, self.modal, cfg, seed)?;
+        let (learn, critic) = crbp_parts(cfg)?;
+        let mut rng = Rng::new(seed);
+        for m in &mut self.modules {
+            m.recreate(&mut rng, learn.init_weight, learn.bias);
+        }
+        self.critic = critic;
+        self.rng = rng;
+        self.learn = learn;
+        self.fingerprint = fingerprint(self.kind, cfg);
+        self.ticks = 0;
+        self.have_prev = false;
+        self.last = 2;
+        self.action = 0;
         Ok(())
     }
 
+    // Out of line: `AnyController::step` is then a dispatch, and a tick's stack is
+    // this kind's frame, not the largest of every kind's inlined into one.
+    #[inline(never)]
     fn step(&mut self, inputs: &Inputs) -> Step {
         // 1. critic
         let verdict = self.critic.judge(inputs);

@@ -44,8 +44,8 @@ use protocol::{ControllerConfig, ControllerKind, Telemetry};
 
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
-    ConfigError, Controller, Inputs, LayerVisitor, Learning, SensorShape, Step, WeightBlock,
-    fingerprint, hvec,
+    ConfigError, Controller, InPlace, Inputs, LayerVisitor, Learning, SensorShape, Step,
+    WeightBlock, fingerprint, hvec,
 };
 use crate::nets::{Dense, Esrn, FeedbackSource, Hybrid, Narx, Net, Params, Sdm};
 use crate::rng::Rng;
@@ -137,8 +137,21 @@ pub trait DelayedNet<const I: usize>: Net<I, MOTOR> + PartialEq {
     /// Short name (`"esrn"`).
     const NAME: &'static str;
 
+    /// Every word zero (the net's defaults too): a placeholder that
+    /// [`DelayedNet::recreate`] turns into a fresh net (a constant of zero bytes:
+    /// written in place with one `memset`).
+    const ZERO: Self;
+
+    /// A net with all parameters and state zero, not configured (bias off, the net's
+    /// defaults): what [`DelayedNet::blank`] configures.
+    fn placeholder() -> Self;
+
     /// A net with all parameters zero, configured by `cfg`.
-    fn blank(cfg: &NetConfig) -> Self;
+    fn blank(cfg: &NetConfig) -> Self {
+        let mut n = Self::placeholder();
+        n.configure(cfg);
+        n
+    }
 
     /// A fresh net: parameters uniform in `±cfg.init_weight` from `rng`, configured.
     fn create(rng: &mut Rng, cfg: &NetConfig) -> Self {
@@ -146,6 +159,13 @@ pub trait DelayedNet<const I: usize>: Net<I, MOTOR> + PartialEq {
         n.params_mut().init_uniform(rng, cfg.init_weight);
         n
     }
+
+    /// Re-initialises in place to exactly what [`DelayedNet::create`] returns (the same
+    /// draws), without a temporary of the net's size. (`create` is `blank` — zero
+    /// parameters, configured — with the parameters drawn; the nets' `reinit` draws
+    /// them and resets every other field as `from_params` does, then `configure`,
+    /// which touches no parameter.)
+    fn recreate(&mut self, rng: &mut Rng, cfg: &NetConfig);
 
     /// Applies the run's configuration (bias; the ESRN's γ, already validated).
     fn configure(&mut self, cfg: &NetConfig);
@@ -179,11 +199,15 @@ fn dense_layers<const N: usize, const M: usize>(
 /// `host-sim/examples/delayed_capacity.rs` tries others.
 impl<const I: usize, const H: usize, const P: usize> DelayedNet<I> for Esrn<I, H, MOTOR, P> {
     const NAME: &'static str = "esrn";
+    const ZERO: Self = Esrn::ZERO;
 
-    fn blank(cfg: &NetConfig) -> Self {
-        let mut n = Esrn::from_params(Params::zeroed());
-        n.configure(cfg);
-        n
+    fn placeholder() -> Self {
+        Esrn::from_params(Params::ZERO)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, cfg: &NetConfig) {
+        self.reinit(rng, cfg.init_weight);
+        self.configure(cfg);
     }
 
     fn configure(&mut self, cfg: &NetConfig) {
@@ -215,11 +239,15 @@ impl<const I: usize, const H: usize, const P: usize> DelayedNet<I> for Esrn<I, H
 /// memory of it; the thesis found NARX "surprisingly reasonable", which needs some).
 impl<const I: usize> DelayedNet<I> for Narx<I, NARX_DELAYS, HIDDEN, MOTOR> {
     const NAME: &'static str = "narx";
+    const ZERO: Self = Narx::ZERO;
 
-    fn blank(cfg: &NetConfig) -> Self {
-        let mut n = Narx::from_params(Params::zeroed());
-        n.configure(cfg);
-        n
+    fn placeholder() -> Self {
+        Narx::from_params(Params::ZERO)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, cfg: &NetConfig) {
+        self.reinit(rng, cfg.init_weight);
+        self.configure(cfg);
     }
 
     fn configure(&mut self, cfg: &NetConfig) {
@@ -248,11 +276,15 @@ impl<const I: usize> DelayedNet<I> for Narx<I, NARX_DELAYS, HIDDEN, MOTOR> {
 /// the thesis' decay `α = 0`.
 impl<const I: usize> DelayedNet<I> for Sdm<I, MOTOR> {
     const NAME: &'static str = "sdm";
+    const ZERO: Self = Sdm::ZERO;
 
-    fn blank(cfg: &NetConfig) -> Self {
-        let mut n = Sdm::from_params(Params::zeroed());
-        n.configure(cfg);
-        n
+    fn placeholder() -> Self {
+        Sdm::from_params(Params::ZERO)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, cfg: &NetConfig) {
+        self.reinit(rng, cfg.init_weight);
+        self.configure(cfg);
     }
 
     fn configure(&mut self, cfg: &NetConfig) {
@@ -280,11 +312,15 @@ impl<const I: usize> DelayedNet<I> for Sdm<I, MOTOR> {
 /// default master rate.
 impl<const I: usize> DelayedNet<I> for Hybrid<I, HIDDEN, MOTOR> {
     const NAME: &'static str = "hybrid";
+    const ZERO: Self = Hybrid::ZERO;
 
-    fn blank(cfg: &NetConfig) -> Self {
-        let mut n = Hybrid::from_params(Params::zeroed());
-        n.configure(cfg);
-        n
+    fn placeholder() -> Self {
+        Hybrid::from_params(Params::ZERO)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, cfg: &NetConfig) {
+        self.reinit(rng, cfg.init_weight);
+        self.configure(cfg);
     }
 
     fn configure(&mut self, cfg: &NetConfig) {
@@ -400,11 +436,12 @@ pub type EsrnStudy1 = <EsrnKind as DelayedKind>::Study1;
 /// The study-2 enhanced SRN: 12 + 4 ctx → 4 → 2 motor + 12 predictors.
 pub type EsrnStudy2 = <EsrnKind as DelayedKind>::Study2;
 
-/// The net of the active layout.
+/// The net of the active layout. Study 2 (the default) first: its tag is then 0, and
+/// a zero controller ([`InPlace::ZERO`]) has that layout.
 #[derive(Debug, Clone, PartialEq)]
 enum Body<A, B> {
-    Study1(A),
     Study2(B),
+    Study1(A),
 }
 
 /// A frozen-weight delayed-response controller over the nets of kind `K` (module docs).
@@ -563,10 +600,29 @@ impl<K: DelayedKind> Delayed<K> {
     /// Switches to `layout` with a blank net (all weights zero) if it is not active.
     pub fn set_layout(&mut self, layout: Layout) {
         if layout != self.layout() {
-            self.body = match layout {
-                Layout::Study1 => Body::Study1(K::Study1::blank(&self.cfg)),
-                Layout::Study2 => Body::Study2(K::Study2::blank(&self.cfg)),
-            };
+            self.switch_layout(layout);
+        }
+    }
+
+    /// The rare half of [`Delayed::set_layout`] (a restore of the other study's
+    /// checkpoint), out of line. `blank(cfg)` in place: the zero placeholder (a
+    /// `memset` on `self.body`, no net on the stack), then configured.
+    #[inline(never)]
+    fn switch_layout(&mut self, layout: Layout) {
+        let cfg = self.cfg;
+        match layout {
+            Layout::Study1 => {
+                self.body = Body::Study1(K::Study1::placeholder());
+                if let Body::Study1(n) = &mut self.body {
+                    n.configure(&cfg);
+                }
+            }
+            Layout::Study2 => {
+                self.body = Body::Study2(K::Study2::placeholder());
+                if let Body::Study2(n) = &mut self.body {
+                    n.configure(&cfg);
+                }
+            }
         }
     }
 
@@ -653,6 +709,24 @@ impl<K: DelayedKind> Persist for Delayed<K> {
     }
 }
 
+impl<K: DelayedKind> InPlace for Delayed<K> {
+    const ZERO: Self = Delayed {
+        body: Body::Study2(<K::Study2 as DelayedNet<STUDY2_INPUTS>>::ZERO),
+        cfg: NetConfig {
+            init_weight: 0.0,
+            bias: false,
+            gamma: 0.0,
+        },
+        fingerprint: 0,
+        ticks: 0,
+        motor: 0,
+    };
+
+    fn validate(cfg: &ControllerConfig) -> Result<(), ConfigError> {
+        NetConfig::from_config(cfg).map(|_| ())
+    }
+}
+
 impl<K: DelayedKind> Controller for Delayed<K> {
     fn kind(&self) -> ControllerKind {
         K::KIND
@@ -666,11 +740,26 @@ impl<K: DelayedKind> Controller for Delayed<K> {
         MOTOR as u8
     }
 
+    /// In place: the same state as [`Delayed::new`] (same checks first, same draws), with
+    /// no temporary of the controller's size (after a restore switched the layout to
+    /// study 1, the study-2 net is first put back as [`Delayed::set_layout`] does).
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
-        *self = Delayed::new(cfg, seed)?;
+        let nc = NetConfig::from_config(cfg)?;
+        let mut rng = Rng::new(seed);
+        self.set_layout(Layout::Study2);
+        if let Body::Study2(n) = &mut self.body {
+            n.recreate(&mut rng, &nc);
+        }
+        self.cfg = nc;
+        self.fingerprint = fingerprint(K::KIND, cfg);
+        self.ticks = 0;
+        self.motor = 0;
         Ok(())
     }
 
+    // Out of line: `AnyController::step` is then a dispatch, and a tick's stack is
+    // this kind's frame, not the largest of every kind's inlined into one.
+    #[inline(never)]
     fn step(&mut self, inputs: &Inputs) -> Step {
         let y = match &mut self.body {
             Body::Study1(n) => n.forward(&inputs.net_inputs::<STUDY1_INPUTS>()),
@@ -861,6 +950,20 @@ mod tests {
         );
         assert_eq!(b.write_words(gi, &[0.5f32.to_bits()]), Ok(()));
         assert!(b.state_is_finite());
+    }
+
+    #[test]
+    fn init_after_a_study1_restore_is_a_fresh_controller() {
+        let nc = NetConfig::from_config(&cfg()).unwrap();
+        let mut c = DelayedEsrn16::new(&cfg(), 5).unwrap();
+        c.set_layout(Layout::Study1);
+        assert_eq!(
+            c.study1_net(),
+            Some(&<Esrn16Kind as DelayedKind>::Study1::blank(&nc))
+        );
+        c.step(&frame(STUDY1_SHAPE, 0.5));
+        c.init(&cfg(), 6).unwrap();
+        assert_eq!(c, DelayedEsrn16::new(&cfg(), 6).unwrap());
     }
 
     #[test]

@@ -18,8 +18,8 @@ use protocol::{ControllerConfig, ControllerKind, Telemetry};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
-    ConfigError, Controller, Inputs, Learning, SensorShape, Step, WeightBlock, fingerprint, hvec,
-    reinforcement_vec,
+    ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step, WeightBlock, crbp_parts,
+    fingerprint, hvec, reinforcement_vec,
 };
 use crate::critic::{Critic, Reinforcement, Signal};
 use crate::learning::crbp;
@@ -89,6 +89,23 @@ impl Meeden {
     }
 }
 
+impl InPlace for Meeden {
+    const ZERO: Self = Meeden {
+        net: MeedenNet::ZERO,
+        critic: Critic::ZERO,
+        rng: Rng::ZERO,
+        learn: Learning::ZERO,
+        fingerprint: 0,
+        ticks: 0,
+        have_prev: false,
+        action: 0,
+    };
+
+    fn validate(cfg: &ControllerConfig) -> Result<(), ConfigError> {
+        crbp_parts(cfg).map(|_| ())
+    }
+}
+
 /// Checkpoint layout: fingerprint, ticks, have_prev, action, RNG (4), critic (3), net.
 impl Persist for Meeden {
     const WORDS: u32 = 4 + 4 + Critic::WORDS + MeedenNet::STATE_WORDS as u32;
@@ -127,11 +144,25 @@ impl Controller for Meeden {
         OUTPUTS as u8
     }
 
+    /// In place: the same state as [`Meeden::new`] (same checks first, same draws), with
+    /// no temporary of the controller's size.
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
-        *self = Meeden::new(cfg, seed)?;
+        let (learn, critic) = crbp_parts(cfg)?;
+        let mut rng = Rng::new(seed);
+        self.net.recreate(&mut rng, learn.init_weight, learn.bias);
+        self.critic = critic;
+        self.rng = rng;
+        self.learn = learn;
+        self.fingerprint = fingerprint(ControllerKind::Meeden, cfg);
+        self.ticks = 0;
+        self.have_prev = false;
+        self.action = 0;
         Ok(())
     }
 
+    // Out of line: `AnyController::step` is then a dispatch, and a tick's stack is
+    // this kind's frame, not the largest of every kind's inlined into one.
+    #[inline(never)]
     fn step(&mut self, inputs: &Inputs) -> Step {
         let (verdict, signal) = self.critic.judge_signal(inputs);
         if self.learn.learning && self.have_prev && signal != Signal::Neutral {

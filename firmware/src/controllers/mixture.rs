@@ -27,8 +27,8 @@ use protocol::{ControllerConfig, ControllerKind, GateRule, Telemetry};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
-    BUDGET_BYTES, ConfigError, Controller, Inputs, Learning, SensorShape, Step, WeightBlock,
-    fingerprint, hvec, reinforcement_vec, weighted_delta,
+    BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
+    WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec, weighted_delta,
 };
 use crate::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
@@ -208,6 +208,23 @@ where
         })
     }
 
+    /// Every field zero: [`InPlace::ZERO`] (kind and `modal` too, which
+    /// [`InPlace::reinit`] sets).
+    const ZERO: Self = Mixture {
+        experts: [E::ZERO, E::ZERO, E::ZERO],
+        gate: G::ZERO,
+        critic: Critic::ZERO,
+        rng: Rng::ZERO,
+        learn: Learning::ZERO,
+        gate_rule: GateRule::Posterior,
+        kind: ControllerKind::CrillMlp,
+        modal: false,
+        fingerprint: 0,
+        ticks: 0,
+        have_prev: false,
+        action: 0,
+    };
+
     /// The experts.
     pub fn experts(&self) -> &[E; EXPERTS] {
         &self.experts
@@ -249,6 +266,20 @@ macro_rules! mixture_new {
             /// [`ConfigError`] naming the first unusable configuration value.
             pub fn new(cfg: &ControllerConfig, seed: u64) -> Result<Self, ConfigError> {
                 Self::build($kind, $modal, cfg, seed)
+            }
+        }
+
+        impl InPlace for $ty {
+            const ZERO: Self = Mixture::ZERO;
+
+            fn validate(cfg: &ControllerConfig) -> Result<(), ConfigError> {
+                crbp_parts(cfg).map(|_| ())
+            }
+
+            fn reinit(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
+                self.kind = $kind;
+                self.modal = $modal;
+                self.init(cfg, seed)
             }
         }
     };
@@ -322,11 +353,29 @@ where
         OUTPUTS as u8
     }
 
+    /// In place: the same state as `build` (same checks first, same draws in the same
+    /// order: the experts, then the gate), with no temporary of the controller's size.
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
-        *self = Self::build(self.kind, self.modal, cfg, seed)?;
+        let (learn, critic) = crbp_parts(cfg)?;
+        let mut rng = Rng::new(seed);
+        for e in &mut self.experts {
+            e.recreate(&mut rng, learn.init_weight, learn.bias);
+        }
+        self.gate.recreate(&mut rng, learn.init_weight, learn.bias);
+        self.critic = critic;
+        self.rng = rng;
+        self.learn = learn;
+        self.gate_rule = cfg.gate_rule;
+        self.fingerprint = fingerprint(self.kind, cfg);
+        self.ticks = 0;
+        self.have_prev = false;
+        self.action = 0;
         Ok(())
     }
 
+    // Out of line: `AnyController::step` is then a dispatch, and a tick's stack is
+    // this kind's frame, not the largest of every kind's inlined into one.
+    #[inline(never)]
     fn step(&mut self, inputs: &Inputs) -> Step {
         let (verdict, signal) = self.critic.judge_signal(inputs);
         self.learn_from(signal);

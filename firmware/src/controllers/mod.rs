@@ -47,7 +47,7 @@ pub use state::StateError;
 
 use protocol::{ControllerConfig, ControllerKind, FaultCode, ModuleTraining, Telemetry};
 
-use crate::critic::{CriticConfigError, Signal};
+use crate::critic::{Critic, CriticConfigError, Signal};
 use crate::learning::crbp;
 
 /// State budget of every ch. 6/7 controller (all Crill variants, ME, MERGe v1/v2):
@@ -217,6 +217,17 @@ impl Learning {
         })
     }
 
+    /// A placeholder, every field zero (learning off), for building a controller in
+    /// place: its `init` replaces it with [`Learning::from_config`]'s.
+    pub(crate) const ZERO: Learning = Learning {
+        eta_reward: 0.0,
+        eta_punish: 0.0,
+        init_weight: 0.0,
+        bias: false,
+        learning: false,
+        module_training: ModuleTraining::Figure13,
+    };
+
     /// η for a non-neutral signal (η_r on reward, η_p on punishment, 0 on neutral).
     pub fn eta(&self, r: Signal) -> f32 {
         match r {
@@ -224,6 +235,49 @@ impl Learning {
             Signal::Punish => self.eta_punish,
             Signal::Neutral => 0.0,
         }
+    }
+}
+
+/// The validated learning parameters and critic of a CRBP controller (Crill, ME,
+/// MERGe, Meeden), checked in the order every constructor checks them: the learning
+/// fields first, then the critic's.
+///
+/// # Errors
+/// The first unusable value.
+pub(crate) fn crbp_parts(cfg: &ControllerConfig) -> Result<(Learning, Critic), ConfigError> {
+    let learn = Learning::from_config(cfg)?;
+    let critic = Critic::new(&cfg.critic)?;
+    Ok((learn, critic))
+}
+
+/// In-place construction: what lets [`AnyController::build_into`] make a controller in
+/// the storage a board already holds, with no temporary of the controller's size (on a
+/// board the stack is RAM).
+///
+/// [`Controller::init`] of every controller works in place (it validates first, then
+/// overwrites every field, drawing the weights in the same order as `new`); changing
+/// the kind needs a value of the new type first, which [`InPlace::ZERO`] is.
+pub trait InPlace: Controller + Sized {
+    /// A placeholder of this type: every field zero (padding aside), so writing it
+    /// compiles to one `memset` on the destination, not a copy through the stack. Not
+    /// a controller of any run until [`InPlace::reinit`] succeeds on it.
+    const ZERO: Self;
+
+    /// Checks `cfg` as [`Controller::init`] and `new` do: `Ok` exactly when they
+    /// succeed, else the same first error. Changes nothing.
+    ///
+    /// # Errors
+    /// The first unusable configuration value.
+    fn validate(cfg: &ControllerConfig) -> Result<(), ConfigError>;
+
+    /// [`Controller::init`], after setting what only names the type (its kind), which
+    /// [`InPlace::ZERO`] leaves zero: on [`InPlace::ZERO`] or on any value of this
+    /// type, the state `new(cfg, seed)` returns.
+    ///
+    /// # Errors
+    /// As [`Controller::init`].
+    fn reinit(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError> {
+        self.init(cfg, seed)
     }
 }
 

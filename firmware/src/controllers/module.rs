@@ -18,6 +18,14 @@ pub trait ModuleNet<const I: usize, const O: usize>: Net<I, O> {
     /// A fresh net: weights uniform in `[−w, w)` from `rng`, bias on or off.
     fn create(rng: &mut Rng, init_weight: f32, bias: bool) -> Self;
 
+    /// Re-initialises in place to exactly what [`ModuleNet::create`] returns (the same
+    /// draws), without a temporary of the net's size.
+    fn recreate(&mut self, rng: &mut Rng, init_weight: f32, bias: bool);
+
+    /// Every word zero, bias off: a placeholder that [`ModuleNet::recreate`] turns into
+    /// a fresh net (a constant of zero bytes: written in place with one `memset`).
+    const ZERO: Self;
+
     /// Visits the weight matrices: `(layer, rows, cols, row-major values)`.
     fn layers(&self, f: &mut LayerVisitor<'_>);
 
@@ -72,9 +80,15 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Module
     for Mlp<I, H, O, A>
 {
     const NAME: &'static str = "mlp";
+    const ZERO: Self = Mlp::ZERO;
 
     fn create(rng: &mut Rng, init_weight: f32, bias: bool) -> Self {
         Mlp::new(rng, init_weight).with_bias(bias)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, init_weight: f32, bias: bool) {
+        self.reinit(rng, init_weight);
+        self.set_bias(bias);
     }
 
     fn layers(&self, f: &mut LayerVisitor<'_>) {
@@ -89,9 +103,15 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Module
     for Srn<I, H, O, A>
 {
     const NAME: &'static str = "srn";
+    const ZERO: Self = Srn::ZERO;
 
     fn create(rng: &mut Rng, init_weight: f32, bias: bool) -> Self {
         Srn::new(rng, init_weight).with_bias(bias)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, init_weight: f32, bias: bool) {
+        self.reinit(rng, init_weight);
+        self.set_bias(bias);
     }
 
     fn layers(&self, f: &mut LayerVisitor<'_>) {
@@ -105,9 +125,15 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Module
 
 impl<const I: usize, const O: usize, A: OutputActivation> ModuleNet<I, O> for Slp<I, O, A> {
     const NAME: &'static str = "slp";
+    const ZERO: Self = Slp::ZERO;
 
     fn create(rng: &mut Rng, init_weight: f32, bias: bool) -> Self {
         Slp::new(rng, init_weight).with_bias(bias)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, init_weight: f32, bias: bool) {
+        self.reinit(rng, init_weight);
+        self.set_bias(bias);
     }
 
     fn layers(&self, f: &mut LayerVisitor<'_>) {
@@ -121,9 +147,15 @@ impl<const I: usize, const O: usize, A: OutputActivation> ModuleNet<I, O> for Sl
 /// docs/CONTROLLERS.md.
 impl<const I: usize, const O: usize, A: OutputActivation> ModuleNet<I, O> for SlpFeedback<I, O, A> {
     const NAME: &'static str = "slp-feedback";
+    const ZERO: Self = SlpFeedback::ZERO;
 
     fn create(rng: &mut Rng, init_weight: f32, bias: bool) -> Self {
         SlpFeedback::new(rng, init_weight).with_bias(bias)
+    }
+
+    fn recreate(&mut self, rng: &mut Rng, init_weight: f32, bias: bool) {
+        self.reinit(rng, init_weight);
+        self.set_bias(bias);
     }
 
     fn layers(&self, f: &mut LayerVisitor<'_>) {

@@ -53,7 +53,8 @@ pub enum StreamError<E> {
     Write(E),
     /// The stream reached its end (`read` returned 0 bytes): the peer closed it.
     Closed,
-    /// A frame to send is longer than any message of the protocol; nothing was sent.
+    /// A frame to send is empty or longer than any message of the protocol; nothing
+    /// was sent.
     FrameTooLarge {
         /// Its length in bytes.
         len: usize,
@@ -174,6 +175,9 @@ impl<U> StreamLink<U> {
 impl<U: Read + Write> Link for StreamLink<U> {
     type Error = StreamError<U::Error>;
 
+    // Out of line: the COBS buffer is then on the stack only while a frame is sent
+    // (below the caller, where handling the request ran before).
+    #[inline(never)]
     fn send(&mut self, frame: &[u8]) -> Result<(), Self::Error> {
         let mut out = [0u8; MAX_COBS_FRAME];
         let n = encode_payload(frame, &mut out)

@@ -122,6 +122,41 @@ impl<const I: usize, const H: usize, const O: usize, const P: usize> Esrn<I, H, 
         Self::from_params(p)
     }
 
+    /// Re-initialises in place to exactly what [`Self::new`]`(rng, w)` returns (the same
+    /// draws in the same order), without a temporary of the net's size: every
+    /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
+    /// sets it.
+    pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        self.params.init_uniform(rng, w);
+        self.x = [0.0; I];
+        self.ctx = [0.0; H];
+        self.h = [0.0; H];
+        self.y = [0.0; O];
+        self.yp = [0.0; P];
+        self.gamma = Self::DEFAULT_GAMMA;
+        self.flags = 0;
+        self.health = Health::default();
+    }
+
+    /// Every word zero: a placeholder for building a controller in place (a constant
+    /// of zero bytes is written with one `memset`), which [`Self::reinit`] turns into
+    /// a net.
+    /// (Unlike [`Self::from_params`] it leaves the net's defaults zero too.)
+    pub const ZERO: Self = Self {
+        params: <EsrnParams<I, H, O, P> as Params>::ZERO,
+        x: [0.0; I],
+        ctx: [0.0; H],
+        h: [0.0; H],
+        y: [0.0; O],
+        yp: [0.0; P],
+        gamma: 0.0,
+        flags: 0,
+        health: Health {
+            inputs_sanitised: 0,
+            updates_skipped: 0,
+        },
+    };
+
     /// A net with the given parameters, bias off, `γ =` [`Esrn::DEFAULT_GAMMA`],
     /// predictors trained on the input, zero state.
     pub fn from_params(params: EsrnParams<I, H, O, P>) -> Self {

@@ -132,6 +132,43 @@ impl<const I: usize, const H: usize, const O: usize> Hybrid<I, H, O> {
         Self::from_params(p)
     }
 
+    /// Re-initialises in place to exactly what [`Self::new`]`(rng, w)` returns (the same
+    /// draws in the same order), without a temporary of the net's size: every
+    /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
+    /// sets it.
+    pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        self.params.init_uniform(rng, w);
+        self.s = [0.0; I];
+        self.u = [0.0; I];
+        self.h_prev = [0.0; H];
+        self.h = [0.0; H];
+        self.y = [0.0; O];
+        self.alpha = 0.0;
+        self.master_rate = Self::DEFAULT_MASTER_RATE;
+        self.flags = 0;
+        self.health = Health::default();
+    }
+
+    /// Every word zero: a placeholder for building a controller in place (a constant
+    /// of zero bytes is written with one `memset`), which [`Self::reinit`] turns into
+    /// a net.
+    /// (Unlike [`Self::from_params`] it leaves the net's defaults zero too.)
+    pub const ZERO: Self = Self {
+        params: <HybridParams<I, H, O> as Params>::ZERO,
+        s: [0.0; I],
+        u: [0.0; I],
+        h_prev: [0.0; H],
+        h: [0.0; H],
+        y: [0.0; O],
+        alpha: 0.0,
+        master_rate: 0.0,
+        flags: 0,
+        health: Health {
+            inputs_sanitised: 0,
+            updates_skipped: 0,
+        },
+    };
+
     /// A net with the given parameters, bias off, `α = 0`, `η_m = 1`, zero state.
     pub fn from_params(params: HybridParams<I, H, O>) -> Self {
         const { assert!(I > 0 && H > 0 && O > 0, "Hybrid: every layer needs a unit") };

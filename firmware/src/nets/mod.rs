@@ -139,6 +139,12 @@ pub trait Params: Clone + Debug + PartialEq {
     /// All zeros.
     fn zeroed() -> Self;
 
+    /// All zeros as a constant: the same value as [`Params::zeroed`]. Writing a
+    /// constant of zero bytes into place compiles to one `memset` on the destination,
+    /// where building `zeroed()` piece by piece may go through stack temporaries
+    /// (what the in-place construction of a controller relies on).
+    const ZERO: Self;
+
     /// Visits every parameter, in the fixed order.
     fn for_each(&self, f: &mut impl FnMut(f32));
 
@@ -204,6 +210,7 @@ pub trait Params: Clone + Debug + PartialEq {
 
 impl Params for f32 {
     const LEN: usize = 1;
+    const ZERO: Self = 0.0;
     fn zeroed() -> Self {
         0.0
     }
@@ -220,6 +227,7 @@ impl Params for f32 {
 
 impl<T: Params, const N: usize> Params for [T; N] {
     const LEN: usize = N * T::LEN;
+    const ZERO: Self = [const { T::ZERO }; N];
     fn zeroed() -> Self {
         core::array::from_fn(|_| T::zeroed())
     }
@@ -243,6 +251,7 @@ macro_rules! impl_params {
     ($ty:ident < $(const $c:ident),* > { $($field:ident : $fty:ty),* $(,)? }) => {
         impl<$(const $c: usize),*> $crate::nets::Params for $ty<$($c),*> {
             const LEN: usize = 0 $(+ <$fty as $crate::nets::Params>::LEN)*;
+            const ZERO: Self = Self { $($field: <$fty as $crate::nets::Params>::ZERO),* };
             fn zeroed() -> Self {
                 Self { $($field: <$fty as $crate::nets::Params>::zeroed()),* }
             }
@@ -649,4 +658,34 @@ pub trait Net<const I: usize, const O: usize>: Clone + Debug {
     /// `true` if every parameter and kept activation is finite: check this after
     /// restoring words from outside (a corrupted checkpoint) before running.
     fn state_is_finite(&self) -> bool;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_is_zeroed() {
+        assert_eq!(<[[f32; 3]; 2] as Params>::ZERO, <[[f32; 3]; 2]>::zeroed());
+        assert_eq!(<MlpParams<12, 4, 3> as Params>::ZERO, MlpParams::zeroed());
+        assert_eq!(
+            <EsrnParams<12, 16, 2, 12> as Params>::ZERO,
+            EsrnParams::zeroed()
+        );
+        assert_eq!(
+            <HybridParams<8, 4, 2> as Params>::ZERO,
+            HybridParams::zeroed()
+        );
+    }
+
+    #[test]
+    fn reinit_is_new() {
+        let mut n: Srn<12, 4, 3> = Srn::new(&mut Rng::new(1), 0.5).with_bias(true);
+        n.forward(&[0.5; 12]);
+        n.reinit(&mut Rng::new(2), 0.1);
+        assert_eq!(n, Srn::new(&mut Rng::new(2), 0.1));
+        let mut e: Esrn<8, 16, 2, 8> = Esrn::ZERO;
+        e.reinit(&mut Rng::new(3), 0.1);
+        assert_eq!(e, Esrn::new(&mut Rng::new(3), 0.1));
+    }
 }

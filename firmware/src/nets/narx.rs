@@ -94,6 +94,37 @@ impl<const I: usize, const K: usize, const H: usize, const O: usize> Narx<I, K, 
         Self::from_params(p)
     }
 
+    /// Re-initialises in place to exactly what [`Self::new`]`(rng, w)` returns (the same
+    /// draws in the same order), without a temporary of the net's size: every
+    /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
+    /// sets it.
+    pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        self.params.init_uniform(rng, w);
+        self.x = [0.0; I];
+        self.plan = [[0.0; O]; K];
+        self.h = [0.0; H];
+        self.y = [0.0; O];
+        self.flags = 0;
+        self.health = Health::default();
+    }
+
+    /// Every word zero: a placeholder for building a controller in place (a constant
+    /// of zero bytes is written with one `memset`), which [`Self::reinit`] turns into
+    /// a net.
+    /// (Unlike [`Self::from_params`] it leaves the net's defaults zero too.)
+    pub const ZERO: Self = Self {
+        params: <NarxParams<I, K, H, O> as Params>::ZERO,
+        x: [0.0; I],
+        plan: [[0.0; O]; K],
+        h: [0.0; H],
+        y: [0.0; O],
+        flags: 0,
+        health: Health {
+            inputs_sanitised: 0,
+            updates_skipped: 0,
+        },
+    };
+
     /// A net with the given parameters, bias off, plan fed from the outputs, zero state.
     pub fn from_params(params: NarxParams<I, K, H, O>) -> Self {
         const {

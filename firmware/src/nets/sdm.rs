@@ -123,6 +123,37 @@ impl<const I: usize, const O: usize> Sdm<I, O> {
         Self::from_params(p)
     }
 
+    /// Re-initialises in place to exactly what [`Self::new`]`(rng, w)` returns (the same
+    /// draws in the same order), without a temporary of the net's size: every
+    /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
+    /// sets it.
+    pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        self.params.init_uniform(rng, w);
+        self.s = [0.0; I];
+        self.u = [0.0; I];
+        self.y = [0.0; O];
+        self.alpha = 0.0;
+        self.flags = 0;
+        self.health = Health::default();
+    }
+
+    /// Every word zero: a placeholder for building a controller in place (a constant
+    /// of zero bytes is written with one `memset`), which [`Self::reinit`] turns into
+    /// a net.
+    /// (Unlike [`Self::from_params`] it leaves the net's defaults zero too.)
+    pub const ZERO: Self = Self {
+        params: <SdmParams<I, O> as Params>::ZERO,
+        s: [0.0; I],
+        u: [0.0; I],
+        y: [0.0; O],
+        alpha: 0.0,
+        flags: 0,
+        health: Health {
+            inputs_sanitised: 0,
+            updates_skipped: 0,
+        },
+    };
+
     /// A net with the given parameters, bias off, `α = 0`, zero state.
     pub fn from_params(params: SdmParams<I, O>) -> Self {
         const { assert!(I > 0 && O > 0, "Sdm: every layer needs a unit") };

@@ -74,6 +74,35 @@ impl<const I: usize, const O: usize, A: OutputActivation> SlpFeedback<I, O, A> {
         Self::from_params(p)
     }
 
+    /// Re-initialises in place to exactly what [`Self::new`]`(rng, w)` returns (the same
+    /// draws in the same order), without a temporary of the net's size: every
+    /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
+    /// sets it.
+    pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        self.params.init_uniform(rng, w);
+        self.x = [0.0; I];
+        self.fb = [0.0; O];
+        self.y = [0.0; O];
+        self.flags = 0;
+        self.health = Health::default();
+    }
+
+    /// Every word zero: a placeholder for building a controller in place (a constant
+    /// of zero bytes is written with one `memset`), which [`Self::reinit`] turns into
+    /// a net.
+    pub const ZERO: Self = Self {
+        params: <SlpFeedbackParams<I, O> as Params>::ZERO,
+        x: [0.0; I],
+        fb: [0.0; O],
+        y: [0.0; O],
+        flags: 0,
+        health: Health {
+            inputs_sanitised: 0,
+            updates_skipped: 0,
+        },
+        act: PhantomData,
+    };
+
     /// A net with the given parameters, bias off, feedback from activations, zero state.
     pub fn from_params(params: SlpFeedbackParams<I, O>) -> Self {
         const { assert!(I > 0 && O > 0, "SlpFeedback: every layer needs a unit") };

@@ -2,7 +2,7 @@
 //! options, and the command itself.
 //!
 //! Shared options used: `--seed`, `--jobs`, `--out`, `--json` (`-` = stdout),
-//! `--quiet`, `--tick-limit` (per test), `--transport` (inproc / shm) and `--variants`
+//! `--quiet`, `--tick-limit` (per test), `--transport` (inproc, shm, pipe, pty, serial:PATH) and `--variants`
 //! (the nets: `esrn`, `hybrid`, `sdm`, `narx`). `--runs` does not apply (use
 //! `--seeds`); `--shard`, `--world`, `--set` and `--checkpoint-every` are refused.
 

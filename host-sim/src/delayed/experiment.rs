@@ -751,7 +751,7 @@ pub struct SettingsRecord {
     pub tick_limit: u64,
     /// Net 45° steps for a verdict.
     pub judge_steps: u32,
-    /// `direct`, `inproc` or `shm`.
+    /// `direct`, or the transport's name (`inproc`, `shm`, `pipe`, `pty`, `serial`).
     pub path: String,
 }
 

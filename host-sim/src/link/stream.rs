@@ -685,8 +685,9 @@ impl StreamTransport {
             child,
         }) = self.conn.take()
         {
+            // The board's input ends first; its output stays open while it exits, so a
+            // last reply does not kill it with SIGPIPE before it has reported.
             drop(tx);
-            drop(rx);
             drop(slave);
             if let Some(mut child) = child {
                 let start = Instant::now();
@@ -712,6 +713,7 @@ impl StreamTransport {
                     self.reports.push(text);
                 }
             }
+            drop(rx);
         }
     }
 

@@ -52,7 +52,7 @@ pub struct ViewArgs {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Link to the board: `inproc` or `shm` (the firmware as its own process).
+    /// Link to the board: `inproc`, `shm` (the firmware as its own process), `pipe` (the freestanding image), `pty` or `serial:PATH[@BAUD]`.
     #[arg(long, default_value = "inproc")]
     pub transport: TransportKind,
     /// Directory for recordings (`r`).
