@@ -190,7 +190,7 @@ fn a_board_that_crashes_or_hangs_is_restarted_from_its_checkpoint() {
         assert_same_run(&a, &b, &format!("merge-v1, board SIG{sig} mid-run"));
         assert_eq!(b.faults.len(), 1, "SIG{sig}: one restart: {:?}", b.faults);
         let f = &b.faults[0];
-        assert!(f.restored_to > 0 && f.restored_to % 200 == 0, "{f:?}");
+        assert!(f.restored_to > 0 && f.restored_to.is_multiple_of(200), "{f:?}");
         assert_eq!(t.inner.restarts(), 1);
     }
 }
@@ -368,4 +368,66 @@ fn experiment_merge_over_byte_streams_equals_inproc() {
             "{extra:?} differs from inproc"
         );
     }
+}
+
+/// `host-sim footprint`'s board figures for merge-v1, measured on its own image over a
+/// full run: within the board budget (8 KiB of RAM, 64 KiB of code), and the stack
+/// holds at least the controller (main owns it).
+#[test]
+fn merge_v1_fits_the_board_budget_on_its_image() {
+    use host_sim::footprint::{self, MERGE_V1_CODE_BUDGET, MERGE_V1_RAM_BUDGET};
+    let dir = integration_tests::image_dir();
+    let kind = protocol::ControllerKind::MergeV1;
+    let image = footprint::image_for(&dir, kind).expect("an image for merge-v1");
+    assert!(
+        image.ends_with("firmware-image-merge-v1"),
+        "its own image: {}",
+        image.display()
+    );
+    let sizes = image_sizes(&image).expect("ELF sizes");
+    let m = footprint::measure_board(kind, &image, 3000).expect("a measured session");
+    assert!(m.ticks > 1000, "a full run: {m:?}");
+    let stat = sizes.writable_bytes - m.stack_reserved;
+    let ram = stat + m.stack_bytes;
+    let state = firmware::controllers::MergeV1::STATE_BYTES as u64;
+    assert!(
+        m.stack_bytes > state,
+        "{m:?}: the controller lives on main's stack"
+    );
+    assert!(
+        ram <= MERGE_V1_RAM_BUDGET,
+        "RAM {ram} bytes (static {stat}, stack {m:?})"
+    );
+    assert!(
+        sizes.code_bytes <= MERGE_V1_CODE_BUDGET,
+        "code {} bytes",
+        sizes.code_bytes
+    );
+    // The CLI reports the same figures, with every key the JSON promises.
+    let out = std::process::Command::new(integration_tests::host_sim_bin())
+        .args(["footprint", "--json", "-", "--images"])
+        .arg(&dir)
+        .output()
+        .expect("host-sim footprint runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let c = v["controllers"]
+        .as_array()
+        .and_then(|a| a.iter().find(|c| c["name"] == "merge-v1"))
+        .expect("merge-v1 listed");
+    for k in [
+        "state_bytes",
+        "stack_bytes",
+        "static_bytes",
+        "code_bytes",
+        "ram_bytes",
+    ] {
+        assert!(c[k].as_u64().is_some(), "{k} missing: {c}");
+    }
+    assert_eq!(c["ram_bytes"].as_u64(), Some(ram), "{c}");
+    assert_eq!(c["code_bytes"].as_u64(), Some(sizes.code_bytes), "{c}");
 }

@@ -10,7 +10,7 @@
 //! A build script is not told the profile's name or its panic strategy, only its output
 //! directory, `<target dir>/<profile>/build/<package>-<hash>/out`; the profile is read
 //! from there. `FIRMWARE_IMAGE_FREESTANDING=1` (or `0`) overrides the guess. The source
-//! refuses a freestanding build with `panic = "unwind"` (`compile_error!` in main.rs).
+//! refuses a freestanding build with `panic = "unwind"` (`compile_error!` in src/board.rs).
 
 use std::env;
 use std::path::Path;

@@ -48,7 +48,8 @@ use protocol::{
 
 use crate::controllers::{
     AnyController, ConfigError, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
-    Inputs, Me, Meeden, MergeV1, MergeV2, SensorShape,
+    DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, InPlace, Inputs, Me,
+    Meeden, MergeV1, MergeV2, SensorShape,
 };
 use crate::link::Link;
 
@@ -131,6 +132,28 @@ macro_rules! build_one {
                     Err(ConfigError::KindNotAvailable(kind))
                 }
             }
+
+            /// In place: the configuration checked first, then [`InPlace::ZERO`]
+            /// written into an empty slot and re-initialised there.
+            fn build_into(
+                slot: &mut Option<Self>,
+                kind: ControllerKind,
+                cfg: &protocol::ControllerConfig,
+                seed: u64,
+            ) -> Result<(), ConfigError> {
+                if kind != $kind {
+                    return Err(ConfigError::KindNotAvailable(kind));
+                }
+                <$ty as InPlace>::validate(cfg)?;
+                if slot.is_none() {
+                    *slot = Some(<$ty as InPlace>::ZERO);
+                }
+                match slot {
+                    Some(c) => c.reinit(cfg, seed),
+                    // Cannot happen: the slot was just filled.
+                    None => Err(ConfigError::KindNotAvailable(kind)),
+                }
+            }
         })+
     };
 }
@@ -145,6 +168,11 @@ build_one! {
     MergeV1 = ControllerKind::MergeV1;
     MergeV2 = ControllerKind::MergeV2;
     Meeden = ControllerKind::Meeden;
+    DelayedEsrn = ControllerKind::DelayedEsrn;
+    DelayedHybrid = ControllerKind::DelayedHybrid;
+    DelayedSdm = ControllerKind::DelayedSdm;
+    DelayedNarx = ControllerKind::DelayedNarx;
+    DelayedEsrn16 = ControllerKind::DelayedEsrn16;
 }
 
 /// What the loop has counted since it was created (saturating).

@@ -1,22 +1,24 @@
-#![cfg_attr(freestanding, no_std, no_main, no_builtins)]
-#![deny(unsafe_code, unsafe_op_in_unsafe_fn)]
-#![warn(missing_docs)]
-#![doc = include_str!("../README.md")]
+// The board, included by every binary of this crate (`src/bin/*.rs`) after it names
+// its controller type `Board`: one image per controller kind, and `firmware-image` with
+// every kind (`AnyController`). Module paths are relative to this file.
 
 #[cfg(all(freestanding, panic = "unwind"))]
 compile_error!(
     "the freestanding image needs panic = \"abort\": build it with \
-     `cargo build --profile image -p firmware-image`"
+     `cargo build --profile image -p firmware-image --bins`"
 );
 
+#[path = "report.rs"]
 mod report;
 #[cfg(freestanding)]
+#[path = "rt.rs"]
 mod rt;
+#[path = "sys.rs"]
 mod sys;
+#[path = "uart.rs"]
 mod uart;
 
 use firmware::control_loop::{ControlLoop, Counters, Exit};
-use firmware::controllers::AnyController;
 use firmware::link::{StreamError, StreamLink, StreamStats};
 
 use crate::report::Line;
@@ -72,7 +74,7 @@ fn stack_used() -> (usize, usize) {
 /// function's stack, serve until the host goes away, report, exit.
 fn board_main() -> ! {
     let mut link = StreamLink::new(Fd01);
-    let mut cl: ControlLoop<AnyController> = ControlLoop::new();
+    let mut cl: ControlLoop<Board> = ControlLoop::new();
     let reason = loop {
         match cl.run(&mut link) {
             // Answered; a board awaits the next `Hello`.
