@@ -190,7 +190,10 @@ fn a_board_that_crashes_or_hangs_is_restarted_from_its_checkpoint() {
         assert_same_run(&a, &b, &format!("merge-v1, board SIG{sig} mid-run"));
         assert_eq!(b.faults.len(), 1, "SIG{sig}: one restart: {:?}", b.faults);
         let f = &b.faults[0];
-        assert!(f.restored_to > 0 && f.restored_to.is_multiple_of(200), "{f:?}");
+        assert!(
+            f.restored_to > 0 && f.restored_to.is_multiple_of(200),
+            "{f:?}"
+        );
         assert_eq!(t.inner.restarts(), 1);
     }
 }
