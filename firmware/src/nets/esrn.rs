@@ -127,15 +127,9 @@ impl<const I: usize, const H: usize, const O: usize, const P: usize> Esrn<I, H, 
     /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
     /// sets it.
     pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
-        self.params.init_uniform(rng, w);
-        self.x = [0.0; I];
-        self.ctx = [0.0; H];
-        self.h = [0.0; H];
-        self.y = [0.0; O];
-        self.yp = [0.0; P];
+        *self = Self::ZERO;
         self.gamma = Self::DEFAULT_GAMMA;
-        self.flags = 0;
-        self.health = Health::default();
+        self.params.init_uniform(rng, w);
     }
 
     /// Every word zero: a placeholder for building a controller in place (a constant
@@ -166,14 +160,8 @@ impl<const I: usize, const H: usize, const O: usize, const P: usize> Esrn<I, H, 
         };
         Self {
             params,
-            x: [0.0; I],
-            ctx: [0.0; H],
-            h: [0.0; H],
-            y: [0.0; O],
-            yp: [0.0; P],
             gamma: Self::DEFAULT_GAMMA,
-            flags: 0,
-            health: Health::default(),
+            ..Self::ZERO
         }
     }
 

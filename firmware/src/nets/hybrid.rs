@@ -137,16 +137,9 @@ impl<const I: usize, const H: usize, const O: usize> Hybrid<I, H, O> {
     /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
     /// sets it.
     pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
-        self.params.init_uniform(rng, w);
-        self.s = [0.0; I];
-        self.u = [0.0; I];
-        self.h_prev = [0.0; H];
-        self.h = [0.0; H];
-        self.y = [0.0; O];
-        self.alpha = 0.0;
+        *self = Self::ZERO;
         self.master_rate = Self::DEFAULT_MASTER_RATE;
-        self.flags = 0;
-        self.health = Health::default();
+        self.params.init_uniform(rng, w);
     }
 
     /// Every word zero: a placeholder for building a controller in place (a constant
@@ -174,15 +167,8 @@ impl<const I: usize, const H: usize, const O: usize> Hybrid<I, H, O> {
         const { assert!(I > 0 && H > 0 && O > 0, "Hybrid: every layer needs a unit") };
         Self {
             params,
-            s: [0.0; I],
-            u: [0.0; I],
-            h_prev: [0.0; H],
-            h: [0.0; H],
-            y: [0.0; O],
-            alpha: 0.0,
             master_rate: Self::DEFAULT_MASTER_RATE,
-            flags: 0,
-            health: Health::default(),
+            ..Self::ZERO
         }
     }
 

@@ -57,12 +57,8 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Mlp<I,
     /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
     /// sets it.
     pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        *self = Self::ZERO;
         self.params.init_uniform(rng, w);
-        self.x = [0.0; I];
-        self.h = [0.0; H];
-        self.y = [0.0; O];
-        self.flags = 0;
-        self.health = Health::default();
     }
 
     /// Every word zero: a placeholder for building a controller in place (a constant
@@ -86,12 +82,7 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Mlp<I,
         const { assert!(I > 0 && H > 0 && O > 0, "Mlp: every layer needs a unit") };
         Self {
             params,
-            x: [0.0; I],
-            h: [0.0; H],
-            y: [0.0; O],
-            flags: 0,
-            health: Health::default(),
-            act: PhantomData,
+            ..Self::ZERO
         }
     }
 

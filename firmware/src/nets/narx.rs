@@ -99,13 +99,8 @@ impl<const I: usize, const K: usize, const H: usize, const O: usize> Narx<I, K, 
     /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
     /// sets it.
     pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        *self = Self::ZERO;
         self.params.init_uniform(rng, w);
-        self.x = [0.0; I];
-        self.plan = [[0.0; O]; K];
-        self.h = [0.0; H];
-        self.y = [0.0; O];
-        self.flags = 0;
-        self.health = Health::default();
     }
 
     /// Every word zero: a placeholder for building a controller in place (a constant
@@ -133,12 +128,7 @@ impl<const I: usize, const K: usize, const H: usize, const O: usize> Narx<I, K, 
         };
         Self {
             params,
-            x: [0.0; I],
-            plan: [[0.0; O]; K],
-            h: [0.0; H],
-            y: [0.0; O],
-            flags: 0,
-            health: Health::default(),
+            ..Self::ZERO
         }
     }
 

@@ -128,13 +128,8 @@ impl<const I: usize, const O: usize> Sdm<I, O> {
     /// parameter is drawn afresh, every other field is set as [`Self::from_params`]
     /// sets it.
     pub fn reinit(&mut self, rng: &mut Rng, w: f32) {
+        *self = Self::ZERO;
         self.params.init_uniform(rng, w);
-        self.s = [0.0; I];
-        self.u = [0.0; I];
-        self.y = [0.0; O];
-        self.alpha = 0.0;
-        self.flags = 0;
-        self.health = Health::default();
     }
 
     /// Every word zero: a placeholder for building a controller in place (a constant
@@ -159,12 +154,7 @@ impl<const I: usize, const O: usize> Sdm<I, O> {
         const { assert!(I > 0 && O > 0, "Sdm: every layer needs a unit") };
         Self {
             params,
-            s: [0.0; I],
-            u: [0.0; I],
-            y: [0.0; O],
-            alpha: 0.0,
-            flags: 0,
-            health: Health::default(),
+            ..Self::ZERO
         }
     }
 
