@@ -3,7 +3,7 @@
 //! duplicated or reordered.
 
 use host_sim::link::{self, InProc, ShmTransport};
-use integration_tests::{shm_options, spec, trajectory_bits};
+use integration_tests::{assert_same_run, shm_options, spec};
 
 fn compare(exp: &str, variant: &str, ticks: u32) {
     let (spec, opts) = spec(exp, variant, 0, ticks);
@@ -18,19 +18,7 @@ fn compare(exp: &str, variant: &str, ticks: u32) {
         b.clean_shutdown,
         "{variant}: the firmware did not answer Shutdown"
     );
-    assert_eq!(a.ticks, b.ticks, "{variant}: ticks differ");
-    assert_eq!(a.success, b.success, "{variant}");
-    assert_eq!(a.light_ticks, b.light_ticks, "{variant}");
-    assert_eq!(a.signals, b.signals, "{variant}: signals differ");
-    assert_eq!(a.modules, b.modules, "{variant}: modules differ");
-    assert_eq!(a.motor, b.motor, "{variant}: motor bits differ");
-    assert_eq!(a.bumps, b.bumps, "{variant}");
-    assert_eq!(
-        trajectory_bits(&a),
-        trajectory_bits(&b),
-        "{variant}: trajectories differ"
-    );
-    assert_eq!(a.ack, b.ack);
+    assert_same_run(&a, &b, variant);
     assert!(b.faults.is_empty(), "{variant}: {:?}", b.faults);
     let left = protocol_shm::run_resources(&cfg);
     assert!(left.is_empty(), "shm resources left behind: {left:?}");

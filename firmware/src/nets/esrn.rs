@@ -145,10 +145,7 @@ impl<const I: usize, const H: usize, const O: usize, const P: usize> Esrn<I, H, 
         yp: [0.0; P],
         gamma: 0.0,
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
     };
 
     /// A net with the given parameters, bias off, `γ =` [`Esrn::DEFAULT_GAMMA`],

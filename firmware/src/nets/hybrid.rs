@@ -156,10 +156,7 @@ impl<const I: usize, const H: usize, const O: usize> Hybrid<I, H, O> {
         alpha: 0.0,
         master_rate: 0.0,
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
     };
 
     /// A net with the given parameters, bias off, `α = 0`, `η_m = 1`, zero state.

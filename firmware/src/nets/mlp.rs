@@ -70,10 +70,7 @@ impl<const I: usize, const H: usize, const O: usize, A: OutputActivation> Mlp<I,
         h: [0.0; H],
         y: [0.0; O],
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
         act: PhantomData,
     };
 

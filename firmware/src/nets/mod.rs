@@ -587,6 +587,12 @@ impl Health {
     /// Number of `u32` words.
     pub const WORDS: usize = 2;
 
+    /// Nothing counted (the `Default`, usable in constants).
+    pub const ZERO: Health = Health {
+        inputs_sanitised: 0,
+        updates_skipped: 0,
+    };
+
     /// Visits both counters.
     pub fn for_each_word(&mut self, f: &mut impl FnMut(&mut u32)) {
         f(&mut self.inputs_sanitised);

@@ -114,10 +114,7 @@ impl<const I: usize, const K: usize, const H: usize, const O: usize> Narx<I, K, 
         h: [0.0; H],
         y: [0.0; O],
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
     };
 
     /// A net with the given parameters, bias off, plan fed from the outputs, zero state.

@@ -143,10 +143,7 @@ impl<const I: usize, const O: usize> Sdm<I, O> {
         y: [0.0; O],
         alpha: 0.0,
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
     };
 
     /// A net with the given parameters, bias off, `α = 0`, zero state.

@@ -48,10 +48,7 @@ impl<const I: usize, const O: usize, A: OutputActivation> Slp<I, O, A> {
         x: [0.0; I],
         y: [0.0; O],
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
         act: PhantomData,
     };
 

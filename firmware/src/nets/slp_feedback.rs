@@ -92,10 +92,7 @@ impl<const I: usize, const O: usize, A: OutputActivation> SlpFeedback<I, O, A> {
         fb: [0.0; O],
         y: [0.0; O],
         flags: 0,
-        health: Health {
-            inputs_sanitised: 0,
-            updates_skipped: 0,
-        },
+        health: Health::ZERO,
         act: PhantomData,
     };
 
