@@ -169,6 +169,33 @@ pub fn find_firmware(explicit: Option<&Path>) -> Result<PathBuf, LinkError> {
         .ok_or_else(|| missing(&candidates[0]))
 }
 
+/// Where a board process's stderr goes: appended to `to` if set, else inherited, else
+/// `otherwise()` (discarded, or captured by the caller).
+///
+/// # Errors
+/// [`LinkError::Unavailable`] when `to` cannot be opened.
+pub(crate) fn child_stderr(
+    to: Option<&Path>,
+    inherit: bool,
+    otherwise: fn() -> Stdio,
+) -> Result<Stdio, LinkError> {
+    if let Some(path) = to {
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|e| LinkError::Unavailable {
+                reason: format!("cannot open {} for the board's stderr: {e}", path.display()),
+            })?;
+        return Ok(Stdio::from(f));
+    }
+    Ok(if inherit {
+        Stdio::inherit()
+    } else {
+        otherwise()
+    })
+}
+
 /// One firmware process and the host end of its link.
 struct Board {
     // Field order = drop order: the link first, then the process is reaped by Drop.
@@ -315,24 +342,11 @@ impl ShmTransport {
 
     /// Where the runner's stderr goes (see [`ShmOptions::stderr_to`]).
     fn runner_stderr(&self) -> Result<Stdio, LinkError> {
-        if let Some(path) = &self.opts.stderr_to {
-            let f = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(path)
-                .map_err(|e| LinkError::Unavailable {
-                    reason: format!(
-                        "cannot open {} for the firmware's stderr: {e}",
-                        path.display()
-                    ),
-                })?;
-            return Ok(Stdio::from(f));
-        }
-        Ok(if self.opts.inherit_stderr {
-            Stdio::inherit()
-        } else {
-            Stdio::null()
-        })
+        child_stderr(
+            self.opts.stderr_to.as_deref(),
+            self.opts.inherit_stderr,
+            Stdio::null,
+        )
     }
 
     /// Kills and reaps the process, drops the link, removes the run's resources.

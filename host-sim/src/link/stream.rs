@@ -559,24 +559,11 @@ impl StreamTransport {
     }
 
     fn board_stderr(&self) -> Result<Stdio, LinkError> {
-        if let Some(path) = &self.opts.stderr_to {
-            let f = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(path)
-                .map_err(|e| {
-                    other(
-                        &format!("cannot open {} for the board's stderr", path.display()),
-                        e,
-                    )
-                })?;
-            return Ok(Stdio::from(f));
-        }
-        Ok(if self.opts.inherit_stderr {
-            Stdio::inherit()
-        } else {
-            Stdio::piped()
-        })
+        super::shm::child_stderr(
+            self.opts.stderr_to.as_deref(),
+            self.opts.inherit_stderr,
+            Stdio::piped,
+        )
     }
 
     /// What each board process of this transport wrote on stderr (its exit report:
@@ -759,6 +746,11 @@ impl StreamTransport {
     }
 
     fn send_frame(&mut self, frame: &[u8]) -> Result<(), LinkError> {
+        if self.inject.is_none() {
+            // A clean link: the frame as it is, no copy (the per-tick path).
+            pace(self.opts.wire_time(frame.len()));
+            return self.write_bytes(frame);
+        }
         let mut out = Vec::with_capacity(frame.len() * 2);
         self.damage(frame, &mut out);
         if let Some((f, rng)) = self.inject.as_mut()
@@ -859,8 +851,7 @@ impl StreamTransport {
             match conn.rx.read(&mut buf) {
                 Ok(0) => return Err(self.lost("closed its output")),
                 Ok(n) => {
-                    let got = buf.get(..n).unwrap_or(&[]).to_vec();
-                    self.receive_bytes(&got);
+                    self.receive_bytes(buf.get(..n).unwrap_or(&[]));
                 }
                 Err(e)
                     if matches!(
