@@ -162,85 +162,84 @@ fn box_arms(c: char) -> Option<(bool, bool, bool, bool)> {
 }
 
 fn draw_symbol(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3], bold: bool) {
-    let (cw, chh) = (CELL_W, CELL_H);
-    let code = ch as u32;
     if ch == ' ' {
         return;
     }
-    // braille: dots 1-2-3-7 left column, 4-5-6-8 right column
-    if (0x2800..=0x28FF).contains(&code) {
-        let bits = code - 0x2800;
-        let dots = [
-            (0, 0),
-            (0, 1),
-            (0, 2),
-            (1, 0),
-            (1, 1),
-            (1, 2),
-            (0, 3),
-            (1, 3),
-        ];
-        for (b, (dx, dy)) in dots.iter().enumerate() {
-            if bits & (1 << b) != 0 {
-                img.rect(x0 + 2 + dx * 6, y0 + 1 + dy * 6, 4, 4, fg);
-            }
-        }
-        return;
+    let drawn = draw_braille(img, x0, y0, ch, fg)
+        || draw_box_arms(img, x0, y0, ch, fg)
+        || draw_block(img, x0, y0, ch, fg)
+        || draw_arrow(img, x0, y0, ch, fg);
+    if !drawn {
+        draw_glyph(img, x0, y0, ch, fg, bold);
     }
-    if let Some((l, r, u, d)) = box_arms(ch) {
-        let t = if matches!(ch, '━' | '┃' | '┏' | '┓' | '┗' | '┛') {
-            3
-        } else {
-            2
-        };
-        let (mx, my) = (x0 + cw / 2 - t / 2, y0 + chh / 2 - t / 2);
-        if l {
-            img.rect(x0, my, cw / 2, t, fg);
-        }
-        if r {
-            img.rect(mx, my, cw - (mx - x0), t, fg);
-        }
-        if u {
-            img.rect(mx, y0, t, chh / 2, fg);
-        }
-        if d {
-            img.rect(mx, my, t, chh - (my - y0), fg);
-        }
-        return;
+}
+
+/// Braille: dots 1-2-3-7 in the left column, 4-5-6-8 in the right one.
+fn draw_braille(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3]) -> bool {
+    let code = ch as u32;
+    if !(0x2800..=0x28FF).contains(&code) {
+        return false;
     }
+    let bits = code - 0x2800;
+    let dots = [
+        (0, 0),
+        (0, 1),
+        (0, 2),
+        (1, 0),
+        (1, 1),
+        (1, 2),
+        (0, 3),
+        (1, 3),
+    ];
+    for (b, (dx, dy)) in dots.iter().enumerate() {
+        if bits & (1 << b) != 0 {
+            img.rect(x0 + 2 + dx * 6, y0 + 1 + dy * 6, 4, 4, fg);
+        }
+    }
+    true
+}
+
+/// Box-drawing lines: an arm from the centre to each side the character joins.
+fn draw_box_arms(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3]) -> bool {
+    let (cw, chh) = (CELL_W, CELL_H);
+    let Some((l, r, u, d)) = box_arms(ch) else {
+        return false;
+    };
+    let t = if matches!(ch, '━' | '┃' | '┏' | '┓' | '┗' | '┛') {
+        3
+    } else {
+        2
+    };
+    let (mx, my) = (x0 + cw / 2 - t / 2, y0 + chh / 2 - t / 2);
+    if l {
+        img.rect(x0, my, cw / 2, t, fg);
+    }
+    if r {
+        img.rect(mx, my, cw - (mx - x0), t, fg);
+    }
+    if u {
+        img.rect(mx, y0, t, chh / 2, fg);
+    }
+    if d {
+        img.rect(mx, my, t, chh - (my - y0), fg);
+    }
+    true
+}
+
+/// Blocks, squares, dots, circles and the eighth-height bars.
+fn draw_block(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3]) -> bool {
+    let (cw, chh) = (CELL_W, CELL_H);
     match ch {
-        '█' => return img.rect(x0, y0, cw, chh, fg),
-        '▀' => return img.rect(x0, y0, cw, chh / 2, fg),
-        '▄' => return img.rect(x0, y0 + chh / 2, cw, chh / 2, fg),
-        '▌' => return img.rect(x0, y0, cw / 2, chh, fg),
-        '▐' => return img.rect(x0 + cw / 2, y0, cw / 2, chh, fg),
-        '■' => return img.rect(x0 + 1, y0 + 7, 10, 10, fg),
-        '▪' => return img.rect(x0 + 3, y0 + 9, 6, 6, fg),
-        '·' => return img.rect(x0 + 5, y0 + 11, 2, 2, fg),
-        '•' => return img.rect(x0 + 4, y0 + 10, 4, 4, fg),
-        '●' | '○' => {
-            let (cx, cy, r) = (6i32, 12i32, 5i32);
-            for y in -r..=r {
-                for x in -r..=r {
-                    let d2 = x * x + y * y;
-                    let on = if ch == '●' {
-                        d2 <= r * r
-                    } else {
-                        d2 <= r * r && d2 >= (r - 2) * (r - 2)
-                    };
-                    if on {
-                        img.rect(
-                            (x0 as i32 + cx + x) as u32,
-                            (y0 as i32 + cy + y) as u32,
-                            1,
-                            1,
-                            fg,
-                        );
-                    }
-                }
-            }
-            return;
-        }
+        '█' => img.rect(x0, y0, cw, chh, fg),
+        '▀' => img.rect(x0, y0, cw, chh / 2, fg),
+        '▄' => img.rect(x0, y0 + chh / 2, cw, chh / 2, fg),
+        '▌' => img.rect(x0, y0, cw / 2, chh, fg),
+        '▐' => img.rect(x0 + cw / 2, y0, cw / 2, chh, fg),
+        '■' => img.rect(x0 + 1, y0 + 7, 10, 10, fg),
+        '▪' => img.rect(x0 + 3, y0 + 9, 6, 6, fg),
+        '·' => img.rect(x0 + 5, y0 + 11, 2, 2, fg),
+        '•' => img.rect(x0 + 4, y0 + 10, 4, 4, fg),
+        '●' | '○' => draw_circle(img, x0, y0, ch == '●', fg),
         '▁' | '▂' | '▃' | '▅' | '▆' | '▇' => {
             let eighths = match ch {
                 '▁' => 1,
@@ -251,37 +250,69 @@ fn draw_symbol(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3], bold: boo
                 _ => 7,
             };
             let hh = chh * eighths / 8;
-            return img.rect(x0, y0 + chh - hh, cw, hh, fg);
+            img.rect(x0, y0 + chh - hh, cw, hh, fg);
         }
-        _ => {}
+        _ => return false,
     }
-    if let Some((dx, dy)) = arrow(ch) {
-        // shaft from the centre back, head at the tip
-        let (cx, cy) = (x0 as f32 + 6.0, y0 as f32 + 12.0);
-        for i in -10..=10 {
-            let t = i as f32 * 0.5;
-            let px = cx + dx * t - 1.0;
-            let py = cy - dy * t * 1.6 - 1.0;
-            img.rect(px as u32, py as u32, 3, 3, fg);
-        }
-        let (tx, ty) = (cx + dx * 5.0, cy - dy * 8.0);
-        for s in [-1.0f32, 1.0] {
-            // two barbs at ±35° back from the tip
-            let (bx, by) = rotate(-dx, -dy, s * 0.6);
-            for i in 0..10 {
-                let t = i as f32 * 0.5;
+    true
+}
+
+/// A filled disc or a ring of radius 5 px in the cell.
+fn draw_circle(img: &mut Img, x0: u32, y0: u32, filled: bool, fg: [u8; 3]) {
+    let (cx, cy, r) = (6i32, 12i32, 5i32);
+    for y in -r..=r {
+        for x in -r..=r {
+            let d2 = x * x + y * y;
+            let on = if filled {
+                d2 <= r * r
+            } else {
+                d2 <= r * r && d2 >= (r - 2) * (r - 2)
+            };
+            if on {
                 img.rect(
-                    (tx + bx * t - 1.0) as u32,
-                    (ty - by * t * 1.6 - 1.0) as u32,
-                    3,
-                    3,
+                    (x0 as i32 + cx + x) as u32,
+                    (y0 as i32 + cy + y) as u32,
+                    1,
+                    1,
                     fg,
                 );
             }
         }
-        return;
     }
-    // the bitmap font, scaled 2×, bold by doubling one pixel to the right
+}
+
+/// An arrow: a shaft from the centre back, two barbs at the tip.
+fn draw_arrow(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3]) -> bool {
+    let Some((dx, dy)) = arrow(ch) else {
+        return false;
+    };
+    let (cx, cy) = (x0 as f32 + 6.0, y0 as f32 + 12.0);
+    for i in -10..=10 {
+        let t = i as f32 * 0.5;
+        let px = cx + dx * t - 1.0;
+        let py = cy - dy * t * 1.6 - 1.0;
+        img.rect(px as u32, py as u32, 3, 3, fg);
+    }
+    let (tx, ty) = (cx + dx * 5.0, cy - dy * 8.0);
+    for s in [-1.0f32, 1.0] {
+        // two barbs at ±35° back from the tip
+        let (bx, by) = rotate(-dx, -dy, s * 0.6);
+        for i in 0..10 {
+            let t = i as f32 * 0.5;
+            img.rect(
+                (tx + bx * t - 1.0) as u32,
+                (ty - by * t * 1.6 - 1.0) as u32,
+                3,
+                3,
+                fg,
+            );
+        }
+    }
+    true
+}
+
+/// The bitmap font, scaled 2×, bold by doubling one pixel to the right.
+fn draw_glyph(img: &mut Img, x0: u32, y0: u32, ch: char, fg: [u8; 3], bold: bool) {
     let g = font::glyph(ch);
     let (ox, oy) = (x0 + 1, y0 + 5);
     for (row, bits) in g.iter().enumerate() {
