@@ -2,6 +2,20 @@
 //! controller sizes (12 sensors, 4 hidden, 3 motor outputs); forward and backward of the
 //! delayed-response nets (thesis ch. 9) at the study sizes (2 motor outputs).
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use firmware::learning::{Crbp, crbp};
 use firmware::nets::{

@@ -52,19 +52,23 @@ use crate::controllers::{
     Meeden, MergeV1, MergeV2, SensorShape,
 };
 use crate::link::Link;
+use crate::math::count_u32;
 
 /// Most checkpoint chunks a restore can track (a 128-bit map): 4,096 words.
 pub const MAX_CHUNKS: usize = 128;
 
+/// [`CHUNK_WORDS`] as a word offset.
+const CHUNK_WORDS_U32: u32 = count_u32(CHUNK_WORDS);
+
 const _: () = {
-    let f = AnyController::FOOTPRINT;
-    let mut i = 0;
-    while i < f.len() {
+    let footprint = AnyController::FOOTPRINT;
+    let mut rest: &[_] = footprint;
+    while let [f, tail @ ..] = rest {
         assert!(
-            f[i].state_words as usize <= MAX_CHUNKS * CHUNK_WORDS,
+            f.state_words as usize <= MAX_CHUNKS * CHUNK_WORDS,
             "a controller's state needs more chunks than a restore can track"
         );
-        i += 1;
+        rest = tail;
     }
 };
 
@@ -325,12 +329,11 @@ fn fault(code: FaultCode, tick: u32, detail: u32) -> Message {
 fn sensor_digest(f: &SensorFrame) -> u32 {
     let mut c = Crc32::new();
     c.update_word(f.tick);
-    for (n, len) in [f.bump.len(), f.range.len(), f.light.len(), f.extra.len()]
-        .into_iter()
-        .enumerate()
-    {
-        // Capacities are at most 12: the casts are exact.
-        c.update(&[n as u8, len as u8]);
+    for (n, len) in (0u8..).zip([f.bump.len(), f.range.len(), f.light.len(), f.extra.len()]) {
+        // Exact: a length is at most its Vec's capacity, at most `MAX_RANGE` = 12.
+        #[allow(clippy::cast_possible_truncation)]
+        let len = len as u8;
+        c.update(&[n, len]);
     }
     for b in &f.bump {
         c.update_byte(u8::from(*b));
@@ -524,7 +527,7 @@ impl<C: Build> ControlLoop<C> {
             return fault(FaultCode::BadState, self.last_tick, u32::from(index));
         }
         let mut buf = [0u32; CHUNK_WORDS];
-        let start = u32::from(index) * CHUNK_WORDS as u32;
+        let start = u32::from(index) * CHUNK_WORDS_U32;
         let n = ctrl.read_words(start, &mut buf);
         let mut data = heapless::Vec::new();
         for w in buf.iter().take(n) {
@@ -543,7 +546,7 @@ impl<C: Build> ControlLoop<C> {
     /// Whether the state's words at `c`'s place are `c`'s words.
     fn holds(ctrl: &C, c: &StateChunk) -> bool {
         let mut cur = [0u32; CHUNK_WORDS];
-        let n = ctrl.read_words(c.first_word() as u32, &mut cur);
+        let n = ctrl.read_words(u32::from(c.index) * CHUNK_WORDS_U32, &mut cur);
         cur.get(..n) == Some(c.data.as_slice())
     }
 
@@ -583,7 +586,7 @@ impl<C: Build> ControlLoop<C> {
         // From here on the state is a mix until the restore completes.
         self.state_ok = false;
         self.replay = None;
-        let start = c.first_word() as u32;
+        let start = u32::from(c.index) * CHUNK_WORDS_U32;
         if ctrl.write_words(start, &c.data).is_err() {
             bump(&mut self.counters.bad_state);
             self.restore = None;

@@ -32,6 +32,7 @@ use protocol::{Combine, CriticConfig, SignalMerge};
 
 use crate::controllers::Inputs;
 use crate::controllers::state::{Loader, Persist, Saver};
+use crate::math::count_u8;
 
 /// A reinforcement signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -92,6 +93,11 @@ impl SensorType {
 
     /// 0, 1, 2.
     pub const fn index(self) -> usize {
+        self.code() as usize
+    }
+
+    /// [`SensorType::index`] as a byte: 0, 1, 2.
+    pub const fn code(self) -> u8 {
         match self {
             SensorType::Touch => 0,
             SensorType::Range => 1,
@@ -211,8 +217,11 @@ pub fn combine(how: Combine, xs: &[f32]) -> Option<f32> {
         Combine::Sum | Combine::Mean => rest.iter().for_each(|x| acc += *x),
     }
     if how == Combine::Mean {
-        // `xs` is not empty, so the divisor is at least 1.
-        acc /= xs.len() as f32;
+        // `xs` is not empty, so the divisor is at least 1. Exact: the readings of one
+        // sensor type, at most `protocol::MAX_RANGE` = 12, far below f32's 2^24.
+        #[allow(clippy::cast_precision_loss)]
+        let n = xs.len() as f32;
+        acc /= n;
     }
     Some(acc)
 }
@@ -398,7 +407,7 @@ impl Persist for Critic {
             | u32::from(m.contact) << 1
             | u32::from(m.range.is_some()) << 2
             | u32::from(m.light.is_some()) << 3
-            | (m.selected.index() as u32) << 4;
+            | u32::from(m.selected.code()) << 4;
         s.u32(flags);
         s.f32(m.range.unwrap_or(0.0));
         s.f32(m.light.unwrap_or(0.0));
@@ -410,14 +419,22 @@ impl Persist for Critic {
             | u32::from(m.contact) << 1
             | u32::from(m.range.is_some()) << 2
             | u32::from(m.light.is_some()) << 3
-            | (m.selected.index() as u32) << 4;
+            | u32::from(m.selected.code()) << 4;
         // Bits 4–5 = 3 is not a policy: refused like any other out-of-range word.
         l.u32_at_most(&mut flags, 0x2F);
         let mut range = m.range.unwrap_or(0.0);
         let mut light = m.light.unwrap_or(0.0);
         // Combined readings: `Sum` of up to MAX_RANGE values in [0, 1].
-        l.f32_in(&mut range, 0.0, protocol::MAX_RANGE as f32);
-        l.f32_in(&mut light, 0.0, protocol::MAX_LIGHT as f32);
+        l.f32_in(
+            &mut range,
+            0.0,
+            f32::from(const { count_u8(protocol::MAX_RANGE) }),
+        );
+        l.f32_in(
+            &mut light,
+            0.0,
+            f32::from(const { count_u8(protocol::MAX_LIGHT) }),
+        );
         m.valid = flags & 1 != 0;
         m.contact = flags & 2 != 0;
         m.range = (flags & 4 != 0).then_some(range);

@@ -14,6 +14,23 @@
 //! - `±∞` and huge arguments saturate (`logistic(+∞) = 1`, `logistic(−∞) = 0`,
 //!   `exp(x)` for `x ≥ 88.72…` is `f32::MAX`, `exp(−∞) = 0`).
 
+/// `n` as a `u8`, for counts and capacities known at build time. Call it only in a
+/// const context (a `const` item or `const { … }`): a value over 255 then fails the
+/// build at the assert instead of truncating.
+#[allow(clippy::cast_possible_truncation)] // exact: `n <= u8::MAX`, asserted just before
+pub(crate) const fn count_u8(n: usize) -> u8 {
+    assert!(n <= u8::MAX as usize, "count does not fit in a u8");
+    n as u8
+}
+
+/// `n` as a `u32`, for word counts known at build time. Const contexts only, like
+/// [`count_u8`].
+#[allow(clippy::cast_possible_truncation)] // exact: `n <= u32::MAX`, asserted just before
+pub(crate) const fn count_u32(n: usize) -> u32 {
+    assert!(n <= u32::MAX as usize, "count does not fit in a u32");
+    n as u32
+}
+
 #[cfg(not(feature = "micromath"))]
 mod backend {
     #[inline]
@@ -134,6 +151,9 @@ pub fn softmax(xs: &mut [f32]) {
     // The maximum contributes exp(0) = 1, so sum ≥ 1 (the approximate backend gives
     // ≈ 1); the guard keeps the division safe regardless.
     if !(sum.is_finite() && sum > 0.0) {
+        // Exact: the nets' softmax lengths are output and gate counts (at most
+        // `protocol::MAX_OUTPUTS`/`MAX_GATE` = 4), far below f32's 2^24.
+        #[allow(clippy::cast_precision_loss)]
         let u = 1.0 / xs.len() as f32;
         xs.iter_mut().for_each(|x| *x = u);
         return;

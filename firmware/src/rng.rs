@@ -83,8 +83,8 @@ impl Rng {
     /// Next 64 random bits (two `u32` draws, low word first).
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
-        let lo = self.next_u32() as u64;
-        let hi = self.next_u32() as u64;
+        let lo = u64::from(self.next_u32());
+        let hi = u64::from(self.next_u32());
         lo | (hi << 32)
     }
 
@@ -92,7 +92,10 @@ impl Rng {
     /// exactly representable, so the result is never 1.0).
     #[inline]
     pub fn next_f32(&mut self) -> f32 {
-        (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+        // Exact: the shifted value is below 2^24, and f32 holds every integer up to 2^24.
+        #[allow(clippy::cast_precision_loss)]
+        let top24 = (self.next_u32() >> 8) as f32;
+        top24 * (1.0 / 16_777_216.0)
     }
 
     /// Uniform `f32` in `[lo, hi)` (for finite `lo < hi`; rounding may give `hi` itself
@@ -115,7 +118,7 @@ impl Rng {
     /// gives 0.
     #[inline]
     pub fn below(&mut self, n: u32) -> u32 {
-        ((self.next_u32() as u64 * n as u64) >> 32) as u32
+        ((u64::from(self.next_u32()) * u64::from(n)) >> 32) as u32
     }
 
     /// Fills `dst` with random bytes (little-endian words).
@@ -139,7 +142,10 @@ const fn splitmix_state(seed: u64) -> [u32; 4] {
     let mut st = seed;
     let a = splitmix64(&mut st);
     let b = splitmix64(&mut st);
-    [a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32]
+    // Deliberate truncation: the low and the high 32 bits of each output.
+    #[allow(clippy::cast_possible_truncation)]
+    let state = [a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32];
+    state
 }
 
 /// `Rng::new(0).state()`; used for the all-zero state in [`Rng::from_state`].
@@ -171,8 +177,30 @@ impl SeedableRng for Rng {
     /// The seed bytes are the four state words, little-endian (all-zero → see
     /// [`Rng::from_state`]).
     fn from_seed(seed: [u8; 16]) -> Self {
-        let w = |i: usize| u32::from_le_bytes([seed[i], seed[i + 1], seed[i + 2], seed[i + 3]]);
-        Self::from_state([w(0), w(4), w(8), w(12)])
+        let [
+            a0,
+            a1,
+            a2,
+            a3,
+            b0,
+            b1,
+            b2,
+            b3,
+            c0,
+            c1,
+            c2,
+            c3,
+            d0,
+            d1,
+            d2,
+            d3,
+        ] = seed;
+        Self::from_state([
+            u32::from_le_bytes([a0, a1, a2, a3]),
+            u32::from_le_bytes([b0, b1, b2, b3]),
+            u32::from_le_bytes([c0, c1, c2, c3]),
+            u32::from_le_bytes([d0, d1, d2, d3]),
+        ])
     }
 
     /// Same as [`Rng::new`].
@@ -195,6 +223,12 @@ impl SplitMix64 {
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     extern crate std;
     use super::*;

@@ -4,6 +4,20 @@
 //! truncated frames, wrong ticks. Every reply must decode and be well formed, the
 //! weights must stay finite, nothing may panic.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod controllers_common;
 
 use controllers_common::{Stream, weight_bits};

@@ -2,6 +2,20 @@
 //! and malformed frames are rejected and counted, state download / upload round trips
 //! (and a bad checkpoint is refused), reset, shutdown, and `run` over a link.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod controllers_common;
 
 use std::collections::VecDeque;

@@ -1,6 +1,20 @@
 //! Every ch. 6/7 controller fits the 2,048-byte state budget (`size_of`, everything a
 //! board holds in RAM for it), and the footprint table agrees with the types.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 use firmware::controllers::{
     AnyController, BUDGET_BYTES, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
     Me, Meeden, MergeV1, MergeV2,

@@ -2,6 +2,20 @@
 //! (compared with `f32::to_bits`) over 10,000 ticks; a checkpoint taken mid-run and
 //! restored into a fresh controller continues bit for bit.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod controllers_common;
 
 use controllers_common::{Stream, state_words, weight_bits};

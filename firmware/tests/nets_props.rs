@@ -2,6 +2,20 @@
 //! whatever the inputs, error terms and learning rates, nets never panic, outputs stay
 //! finite and learning never makes a weight non-finite.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 use firmware::learning::{Crbp, crbp};
 use firmware::nets::{GateSrn, Mlp, Net, Params, Slp, SlpFeedback, Srn, THESIS_INIT};
 use firmware::rng::Rng;

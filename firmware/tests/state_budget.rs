@@ -4,6 +4,20 @@
 //! The budgets are the figures quoted in `firmware/README.md`; change both together,
 //! and only on purpose.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 use core::mem::size_of;
 use firmware::learning::Crbp;
 use firmware::nets::{

@@ -3,6 +3,20 @@
 //! next frame still arrives), the end of the stream is `Closed`; and `ControlLoop::run`
 //! over a `StreamLink` serves a lossy, duplicating byte stream exactly once.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod controllers_common;
 
 use std::collections::VecDeque;

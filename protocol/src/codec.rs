@@ -239,7 +239,7 @@ pub(crate) fn map_encode_error(
 fn leading_varint_u32(bytes: &[u8]) -> Result<u32, DecodeError> {
     let mut value: u32 = 0;
     for (i, &b) in bytes.iter().take(5).enumerate() {
-        value |= ((b & 0x7F) as u32) << (7 * i);
+        value |= u32::from(b & 0x7F) << (7 * i);
         if b & 0x80 == 0 {
             if i == 4 && b > 0x0F {
                 return Err(DecodeError::BadVarint { offset: i + 1 });

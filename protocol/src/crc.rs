@@ -7,16 +7,19 @@ const POLY: u32 = 0xEDB8_8320;
 
 const TABLE: [u32; 256] = {
     let mut table = [0u32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut c = i as u32;
+    // Entry `i` is the CRC of the byte `i`: walk the slots with their index.
+    let mut slots: &mut [u32] = &mut table;
+    let mut i: u32 = 0;
+    while let [slot, rest @ ..] = slots {
+        let mut c = i;
         let mut k = 0;
         while k < 8 {
             c = if c & 1 != 0 { POLY ^ (c >> 1) } else { c >> 1 };
             k += 1;
         }
-        table[i] = c;
+        *slot = c;
         i += 1;
+        slots = rest;
     }
     table
 };
@@ -50,15 +53,18 @@ impl Crc32 {
     /// Feeds one byte.
     pub const fn update_byte(&mut self, byte: u8) {
         let idx = ((self.state ^ byte as u32) & 0xFF) as usize;
-        self.state = TABLE[idx] ^ (self.state >> 8);
+        // In bounds: `idx <= 0xFF` (masked just above) and `TABLE` has 256 entries.
+        #[allow(clippy::indexing_slicing)]
+        let entry = TABLE[idx];
+        self.state = entry ^ (self.state >> 8);
     }
 
     /// Feeds bytes.
     pub const fn update(&mut self, bytes: &[u8]) {
-        let mut i = 0;
-        while i < bytes.len() {
-            self.update_byte(bytes[i]);
-            i += 1;
+        let mut rest = bytes;
+        while let [byte, tail @ ..] = rest {
+            self.update_byte(*byte);
+            rest = tail;
         }
     }
 
@@ -73,10 +79,10 @@ impl Crc32 {
 
     /// Feeds words, each as its 4 little-endian bytes.
     pub const fn update_words(&mut self, words: &[u32]) {
-        let mut i = 0;
-        while i < words.len() {
-            self.update_word(words[i]);
-            i += 1;
+        let mut rest = words;
+        while let [word, tail @ ..] = rest {
+            self.update_word(*word);
+            rest = tail;
         }
     }
 

@@ -24,7 +24,7 @@ pub use message::{
     Telemetry, UnknownName,
 };
 pub use schema::{SCHEMA, SCHEMA_ID, fnv1a32};
-pub use size::{MaxEncodedSize, varint_max_len};
+pub use size::{MaxSize, varint_max_len};
 pub use state::{ChunkError, chunk_len, state_chunks};
 
 /// Version of the wire protocol. Both sides send it in the handshake and refuse a peer
@@ -50,11 +50,11 @@ pub const CHUNK_WORDS: usize = 32;
 
 /// Proven upper bound, in bytes, of any postcard-encoded [`Message`].
 ///
-/// It is computed at compile time from postcard's worst-case sizes of every field
-/// ([`MaxEncodedSize`]); a test encodes the largest possible instance of every variant
+/// It is computed at compile time by postcard's own [`MaxSize`], derived on every message
+/// type; a test encodes the largest possible instance of every variant
 /// and checks that it is exactly the per-variant bound, and that none exceeds this.
 /// A buffer of `MAX_FRAME` bytes always suffices for [`encode`].
-pub const MAX_FRAME: usize = <Message as MaxEncodedSize>::MAX_ENCODED_SIZE;
+pub const MAX_FRAME: usize = <Message as MaxSize>::POSTCARD_MAX_SIZE;
 
 /// Upper bound, in bytes, of a byte-link frame of a [`Message`] (COBS of the postcard
 /// bytes and their [`CRC_LEN`]-byte CRC, plus the `0x00` delimiter):

@@ -3,6 +3,7 @@
 //! compares).
 
 use heapless::Vec;
+use postcard::experimental::max_size::MaxSize;
 use serde::{Deserialize, Serialize};
 
 use crate::{
@@ -46,7 +47,7 @@ macro_rules! named_enum {
         }
     ) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, MaxSize)]
         pub enum $name {
             $( $(#[$vmeta])* $variant ),+
         }
@@ -98,7 +99,7 @@ macro_rules! named_enum {
 
 /// One frame of the link. Postcard encodes the variant index as a varint, then the
 /// variant's fields in order (see `docs/PROTOCOL.md`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, MaxSize)]
 pub enum Message {
     /// Host → board, the first message of a run (index 0).
     Hello(Hello),
@@ -179,7 +180,7 @@ impl Message {
 }
 
 /// The host's opening of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct Hello {
     /// [`PROTOCOL_VERSION`] of the sender.
     pub version: u16,
@@ -215,7 +216,7 @@ impl Hello {
 }
 
 /// The board's answer to [`Hello`] and [`Message::Reset`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, MaxSize)]
 pub struct HelloAck {
     /// [`PROTOCOL_VERSION`] of the board.
     pub version: u16,
@@ -278,7 +279,7 @@ named_enum! {
 }
 
 /// Learning parameters of a controller, sent in [`Hello`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct ControllerConfig {
     /// Learning rate on reward, η_r (thesis 0.3).
     pub eta_reward: f32,
@@ -350,7 +351,7 @@ named_enum! {
 }
 
 /// How the critic reduces the readings of one sensor type and merges the three signals.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct CriticConfig {
     /// How several light readings become one.
     pub light_combine: Combine,
@@ -411,7 +412,7 @@ named_enum! {
 ///
 /// Values are untrusted on the receiving side: they may be NaN, infinite or out of
 /// range; the firmware validates them.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, MaxSize)]
 pub struct SensorFrame {
     /// Tick number, starting at 0 after the handshake, +1 per frame.
     pub tick: u32,
@@ -426,7 +427,7 @@ pub struct SensorFrame {
 }
 
 /// The board's action for one tick, with what it learned from.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, MaxSize)]
 pub struct MotorCommand {
     /// The tick of the [`SensorFrame`] this answers.
     pub tick: u32,
@@ -437,7 +438,7 @@ pub struct MotorCommand {
 }
 
 /// Per-tick insight into the controller.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, MaxSize)]
 pub struct Telemetry {
     /// The search vector (continuous outputs in `(0, 1)` the action was sampled from).
     pub search: Vec<f32, MAX_OUTPUTS>,
@@ -457,7 +458,7 @@ pub struct Telemetry {
 ///
 /// Chunk `index` holds state words `[CHUNK_WORDS * index, CHUNK_WORDS * index + data.len())`;
 /// every chunk but the last is full. See [`StateChunk::validate`].
-#[derive(Debug, Clone, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default, Serialize, Deserialize, MaxSize)]
 pub struct StateChunk {
     /// This chunk's number, `0..total`.
     pub index: u16,
@@ -474,7 +475,7 @@ pub struct StateChunk {
 }
 
 /// A refusal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, MaxSize)]
 pub struct Fault {
     /// What went wrong.
     pub code: FaultCode,

@@ -47,11 +47,11 @@ pub const SCHEMA: &str = concat!(
 /// FNV-1a, 32 bits (offset basis `0x811c9dc5`, prime `0x01000193`), usable in const.
 pub const fn fnv1a32(bytes: &[u8]) -> u32 {
     let mut hash: u32 = 0x811c_9dc5;
-    let mut i = 0;
-    while i < bytes.len() {
-        hash ^= bytes[i] as u32;
+    let mut rest = bytes;
+    while let [byte, tail @ ..] = rest {
+        hash ^= *byte as u32;
         hash = hash.wrapping_mul(0x0100_0193);
-        i += 1;
+        rest = tail;
     }
     hash
 }

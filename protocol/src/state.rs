@@ -11,7 +11,10 @@ pub const fn state_chunks(words: u32) -> Option<u16> {
     if n > u16::MAX as u64 {
         None
     } else {
-        Some(n as u16)
+        // Exact: `n <= u16::MAX` (checked just above; `TryFrom` is not usable in const).
+        #[allow(clippy::cast_possible_truncation)]
+        let n = n as u16;
+        Some(n)
     }
 }
 
@@ -28,7 +31,10 @@ pub const fn chunk_len(words: u32, index: u16) -> Option<usize> {
     let start = index as u64 * CHUNK_WORDS as u64;
     let left = words as u64 - start;
     Some(if left < CHUNK_WORDS as u64 {
-        left as usize
+        // Exact: `left < CHUNK_WORDS`, a `usize` (`TryFrom` is not usable in const).
+        #[allow(clippy::cast_possible_truncation)]
+        let left = left as usize;
+        left
     } else {
         CHUNK_WORDS
     })
@@ -234,7 +240,8 @@ mod tests {
 
     #[test]
     fn chunks_of_a_state_reassemble_it() {
-        let state: [u32; 70] = core::array::from_fn(|i| (i as u32).wrapping_mul(0x9E37_79B9));
+        let state: [u32; 70] =
+            core::array::from_fn(|i| u32::try_from(i).unwrap().wrapping_mul(0x9E37_79B9));
         let crc = crc32_words(&state);
         let mut back = [0u32; 70];
         for index in 0..3u16 {

@@ -2,6 +2,20 @@
 //! corpus, over every prefix and single-byte mutation of each seed, and over the
 //! concatenated COBS seeds, so the fuzz logic is exercised in every `cargo test`.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 #[path = "../fuzz/check.rs"]
 mod check;
 

@@ -4,6 +4,20 @@
 //! literals, then regenerate the fuzz corpus with
 //! `PROTOCOL_WRITE_CORPUS=1 cargo test -p protocol --test golden`.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod common;
 
 use std::path::PathBuf;

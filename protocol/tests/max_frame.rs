@@ -1,6 +1,20 @@
 //! MAX_FRAME is a proven bound: the largest possible instance of every variant encodes
 //! to exactly its computed per-variant bound, and none exceeds MAX_FRAME.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod common;
 
 use common::*;

@@ -2,6 +2,20 @@
 //! error, COBS streams survive arbitrary splitting and corruption, and the CRC under the
 //! COBS layer keeps any bit flip or truncation from being decoded as a message.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 mod common;
 
 use common::*;

@@ -8,6 +8,20 @@
 //! worst-case sizes computed from the recorded schema must equal `MAX_FRAME` and the
 //! per-variant bounds, so the hand-written `MaxEncodedSize` impls cannot drift either.
 
+// Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
+// protocol/README.md "Panic contract") is for library code.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_lossless
+)]
+
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 

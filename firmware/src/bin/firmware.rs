@@ -94,7 +94,11 @@ static ALLOCS: AtomicU64 = AtomicU64::new(0);
 /// The system allocator, counting every allocation.
 struct Counting;
 
+// The std runner's only unsafe code, allowed here and in the two signal functions below
+// (the package denies `unsafe_code`; the library forbids it): a `GlobalAlloc` impl and
+// libc's signal calls cannot be written without it.
 // SAFETY: forwards every call to `System` unchanged; only adds a relaxed counter.
+#[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCS.fetch_add(1, Ordering::Relaxed);
@@ -125,6 +129,7 @@ extern "C" fn on_signal(_sig: libc::c_int) {
 }
 
 /// SIGINT/SIGTERM set [`STOP`]; no SA_RESTART, so a blocking wait returns early.
+#[allow(unsafe_code)] // libc's sigaction (see `Counting`)
 fn install_signal_flag() {
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: a zeroed sigaction whose handler only stores to an atomic is
@@ -141,6 +146,7 @@ fn install_signal_flag() {
 /// Blocks SIGINT/SIGTERM on the calling thread (the main thread, after the control
 /// thread started with them unblocked), so the kernel delivers them to the control
 /// thread and interrupts its blocking wait at once.
+#[allow(unsafe_code)] // libc's pthread_sigmask (see `Counting`)
 fn block_signals_here() {
     // SAFETY: a sigset built by sigemptyset/sigaddset; pthread_sigmask gets valid
     // pointers (the old set is not wanted).

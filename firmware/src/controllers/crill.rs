@@ -31,6 +31,7 @@ use crate::controllers::{
 };
 use crate::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
+use crate::math::{count_u8, count_u32};
 use crate::nets::{Mlp, Slp, SlpFeedback, Srn};
 use crate::rng::Rng;
 
@@ -269,7 +270,7 @@ crill_new!(
 /// Checkpoint layout: fingerprint, ticks, have_prev, last, action, RNG (4), critic (3),
 /// then the three modules' words.
 impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Persist for Crill<M, I> {
-    const WORDS: u32 = 5 + 4 + Critic::WORDS + (MODULES * M::STATE_WORDS) as u32;
+    const WORDS: u32 = 5 + 4 + Critic::WORDS + count_u32(MODULES * M::STATE_WORDS);
 
     fn save(&self, s: &mut Saver<'_>) {
         s.u32(self.fingerprint);
@@ -288,7 +289,7 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Persist for Crill<M, I> {
         l.expect(self.fingerprint);
         l.u32(&mut self.ticks);
         l.bool(&mut self.have_prev);
-        l.u8_below(&mut self.last, MODULES as u8);
+        l.u8_below(&mut self.last, const { count_u8(MODULES) });
         l.u8_below(&mut self.action, 1 << OUTPUTS);
         l.rng(&mut self.rng);
         self.critic.load(l);
@@ -308,7 +309,7 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
     }
 
     fn outputs(&self) -> u8 {
-        OUTPUTS as u8
+        const { count_u8(OUTPUTS) }
     }
 
     /// In place: the same state as `build` (same checks first, same draws in the same
@@ -342,14 +343,21 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
             None => Signal::Neutral,
         };
         // 3. select, forward every module, sample the driver's action
-        let driver = select(verdict.as_ref());
+        let driver = Reinforcement::selected(verdict.as_ref());
         for (m, net) in self.modules.iter_mut().enumerate() {
             net.forward(&module_input::<I>(inputs, self.modal, m));
         }
-        let search = *self.modules[driver.min(MODULES - 1)].output();
+        // The driver's module (`select`: module `i` is `SensorType::ALL[i]`).
+        let [touch, range, light] = &self.modules;
+        let net = match driver {
+            SensorType::Touch => touch,
+            SensorType::Range => range,
+            SensorType::Light => light,
+        };
+        let search = *net.output();
         let o = crbp::sample(&search, &mut self.rng);
         let motor = crbp::motor_bits(&o);
-        self.last = driver as u8;
+        self.last = driver.code();
         self.action = motor;
         self.have_prev = true;
         self.ticks = self.ticks.wrapping_add(1);
@@ -359,7 +367,7 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
                 search: hvec(&search),
                 reinforcement: reinforcement_vec(&verdict.unwrap_or(Reinforcement::NEUTRAL)),
                 signal: signal.as_i8(),
-                module: Some(driver as u8),
+                module: Some(driver.code()),
                 gate: heapless::Vec::new(),
             },
         }

@@ -47,6 +47,7 @@ use crate::controllers::{
     ConfigError, Controller, InPlace, Inputs, LayerVisitor, Learning, SensorShape, Step,
     WeightBlock, fingerprint, hvec,
 };
+use crate::math::{count_u8, count_u32};
 use crate::nets::{Dense, Esrn, FeedbackSource, Hybrid, Narx, Net, Params, Sdm};
 use crate::rng::Rng;
 
@@ -658,7 +659,7 @@ pub fn motor_bits(y: &[f32; MOTOR]) -> u8 {
 }
 
 impl<K: DelayedKind> Persist for Delayed<K> {
-    const WORDS: u32 = HEAD_WORDS + Self::NET_WORDS as u32;
+    const WORDS: u32 = HEAD_WORDS + count_u32(Self::NET_WORDS);
 
     fn save(&self, s: &mut Saver<'_>) {
         s.u32(self.fingerprint);
@@ -737,7 +738,7 @@ impl<K: DelayedKind> Controller for Delayed<K> {
     }
 
     fn outputs(&self) -> u8 {
-        MOTOR as u8
+        const { count_u8(MOTOR) }
     }
 
     /// In place: the same state as [`Delayed::new`] (same checks first, same draws), with
@@ -825,6 +826,12 @@ impl<K: DelayedKind> Controller for Delayed<K> {
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     extern crate std;
     use super::*;

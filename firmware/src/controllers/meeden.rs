@@ -23,6 +23,7 @@ use crate::controllers::{
 };
 use crate::critic::{Critic, Reinforcement, Signal};
 use crate::learning::crbp;
+use crate::math::{count_u8, count_u32};
 use crate::nets::{Mlp, Net};
 use crate::rng::Rng;
 
@@ -108,7 +109,7 @@ impl InPlace for Meeden {
 
 /// Checkpoint layout: fingerprint, ticks, have_prev, action, RNG (4), critic (3), net.
 impl Persist for Meeden {
-    const WORDS: u32 = 4 + 4 + Critic::WORDS + MeedenNet::STATE_WORDS as u32;
+    const WORDS: u32 = 4 + 4 + Critic::WORDS + count_u32(MeedenNet::STATE_WORDS);
 
     fn save(&self, s: &mut Saver<'_>) {
         s.u32(self.fingerprint);
@@ -141,7 +142,7 @@ impl Controller for Meeden {
     }
 
     fn outputs(&self) -> u8 {
-        OUTPUTS as u8
+        const { count_u8(OUTPUTS) }
     }
 
     /// In place: the same state as [`Meeden::new`] (same checks first, same draws), with

@@ -32,7 +32,7 @@ use crate::controllers::{
 };
 use crate::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
-use crate::math;
+use crate::math::{self, count_u8, count_u32};
 use crate::nets::{GateMlp, GateSrn, Mlp};
 use crate::rng::Rng;
 
@@ -307,7 +307,7 @@ where
     G: ModuleNet<GATE_INPUTS, EXPERTS>,
 {
     const WORDS: u32 =
-        4 + 4 + Critic::WORDS + (EXPERTS * E::STATE_WORDS) as u32 + G::STATE_WORDS as u32;
+        4 + 4 + Critic::WORDS + count_u32(EXPERTS * E::STATE_WORDS) + count_u32(G::STATE_WORDS);
 
     fn save(&self, s: &mut Saver<'_>) {
         s.u32(self.fingerprint);
@@ -350,7 +350,7 @@ where
     }
 
     fn outputs(&self) -> u8 {
-        OUTPUTS as u8
+        const { count_u8(OUTPUTS) }
     }
 
     /// In place: the same state as `build` (same checks first, same draws in the same
@@ -395,7 +395,7 @@ where
                 search: hvec(&search),
                 reinforcement: reinforcement_vec(&verdict.unwrap_or(Reinforcement::NEUTRAL)),
                 signal: signal.as_i8(),
-                module: Some(argmax(&g) as u8),
+                module: u8::try_from(argmax(&g)).ok(),
                 gate: hvec(&g),
             },
         }

@@ -344,7 +344,7 @@ pub trait Controller {
             for w in buf.iter().take(n) {
                 crc.update_word(*w);
             }
-            start = start.saturating_add(n as u32);
+            start = start.saturating_add(u32::try_from(n).unwrap_or(u32::MAX));
         }
         crc.finish()
     }

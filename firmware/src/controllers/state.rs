@@ -12,6 +12,7 @@
 //! reports failure, so a controller never holds a NaN weight or an impossible module
 //! id, whatever the host sends.
 
+use crate::math::count_u32;
 use crate::rng::Rng;
 
 /// A part of a controller's checkpointable state.
@@ -264,12 +265,12 @@ impl<'a> Loader<'a> {
     #[inline]
     pub fn u8_below(&mut self, v: &mut u8, bound: u8) {
         if let Some(w) = self.next() {
-            if w < u32::from(bound) {
-                // `w < bound ≤ 255`, so the cast is exact.
-                *v = w as u8;
-                self.accept();
-            } else {
-                self.reject();
+            match u8::try_from(w) {
+                Ok(w) if w < bound => {
+                    *v = w;
+                    self.accept();
+                }
+                _ => self.reject(),
             }
         }
     }
@@ -371,7 +372,7 @@ pub fn state_crc<P: Persist + ?Sized>(p: &P) -> u32 {
         for w in buf.iter().take(n) {
             crc.update_word(*w);
         }
-        start = start.saturating_add(n as u32);
+        start = start.saturating_add(u32::try_from(n).unwrap_or(u32::MAX));
     }
     crc.finish()
 }
@@ -387,7 +388,7 @@ impl Persist for Rng {
 }
 
 impl<const N: usize> Persist for [f32; N] {
-    const WORDS: u32 = N as u32;
+    const WORDS: u32 = count_u32(N);
     fn save(&self, s: &mut Saver<'_>) {
         s.f32s(self);
     }
@@ -397,6 +398,12 @@ impl<const N: usize> Persist for [f32; N] {
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     use super::*;
 

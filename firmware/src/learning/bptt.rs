@@ -608,6 +608,8 @@ pub fn check_sequence<N: Unroll<I, O>, const I: usize, const O: usize, const L: 
         let (wp, wm) = (w0 + EPSILON, w0 - EPSILON);
         let (wpp, wmm) = (w0 + 2.0 * EPSILON, w0 - 2.0 * EPSILON);
         let h = (f64::from(wpp) - f64::from(wmm)) / 4.0;
+        // Deliberate rounding: the f64 reference derivative, compared in f32.
+        #[allow(clippy::cast_possible_truncation)]
         let numeric =
             ((-e_at(wpp) + 8.0 * e_at(wp) - 8.0 * e_at(wm) + e_at(wmm)) / (12.0 * h)) as f32;
         worst = worst.max(rel_error(g.get(k).unwrap_or(f32::NAN), numeric));

@@ -237,6 +237,12 @@ impl Crbp {
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     use super::*;
     use crate::nets::{Mlp, THESIS_INIT};

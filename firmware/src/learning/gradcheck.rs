@@ -59,7 +59,7 @@ fn sq_error_f64<const O: usize>(y: &[f32; O], t: &[f32; O]) -> f64 {
     y.iter()
         .zip(t.iter())
         .map(|(y, t)| {
-            let d = *t as f64 - *y as f64;
+            let d = f64::from(*t) - f64::from(*y);
             0.5 * d * d
         })
         .sum()
@@ -110,7 +110,9 @@ pub fn check_point_aux<const I: usize, const O: usize, N: Net<I, O>>(
         // Five-point stencil on the f32 grid actually stored.
         let (wp, wm) = (w0 + EPSILON, w0 - EPSILON);
         let (wpp, wmm) = (w0 + 2.0 * EPSILON, w0 - 2.0 * EPSILON);
-        let h = (wpp as f64 - wmm as f64) / 4.0;
+        let h = (f64::from(wpp) - f64::from(wmm)) / 4.0;
+        // Deliberate rounding: the f64 reference derivative, compared in f32.
+        #[allow(clippy::cast_possible_truncation)]
         let numeric =
             ((-e_at(wpp) + 8.0 * e_at(wp) - 8.0 * e_at(wm) + e_at(wmm)) / (12.0 * h)) as f32;
         let backprop = g.get(k).unwrap_or(f32::NAN);
@@ -219,7 +221,7 @@ fn esrn_predictor_error<const I: usize, const H: usize, const O: usize, const P:
         .iter()
         .zip(n.predictions().iter())
         .map(|(t, y)| {
-            let d = *t as f64 - *y as f64;
+            let d = f64::from(*t) - f64::from(*y);
             0.5 * d * d
         })
         .sum()

@@ -385,6 +385,12 @@ impl<const I: usize, const H: usize, const O: usize> Net<I, O> for Hybrid<I, H, 
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     extern crate std;
     use super::*;

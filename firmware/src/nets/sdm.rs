@@ -258,6 +258,12 @@ impl<const I: usize, const O: usize> Net<I, O> for Sdm<I, O> {
 }
 
 #[cfg(test)]
+// Test data: small loop indices and seeds made into floats and words.
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_lossless
+)]
 mod tests {
     extern crate std;
     use super::*;
