@@ -256,7 +256,8 @@ fn leading_varint_u32(bytes: &[u8]) -> Result<u32, DecodeError> {
 
 /// Decodes exactly one [`Message`] from `bytes` (a whole frame, no COBS).
 ///
-/// Never panics, never allocates. The whole frame must be consumed.
+/// No panic, no allocation ([panic contract](crate#panic-contract)). The whole frame
+/// must be consumed.
 ///
 /// # Errors
 /// In the order checked: [`DecodeError::Empty`]; [`DecodeError::TooLong`] if

@@ -10,6 +10,15 @@
 /// Line format: `Name = struct { field: Type, … }` or
 /// `Name = enum { index Variant, index Variant(Type), index Variant { field: Type } }`;
 /// `Vec<T, N>` is a list of at most `N` elements, `Option<T>` an optional value.
+///
+/// Why the text is written here and checked, not derived: the derive of the
+/// `postcard-schema` crate (the one well-kept candidate) describes `heapless::Vec<T, N>`
+/// as `Seq(T)` named `"heapless::Vec<T, N>"` — the capacity `N` is not in its schema
+/// (its `heapless-v0_9` impl, read in the postcard repository), while the capacities are part of this wire
+/// contract (a longer list is refused at decode). A schema and hash derived with it
+/// would therefore not notice a capacity change, and could not reproduce this text, so
+/// `SCHEMA_ID` (pinned by `tests/golden.rs`) would change. The worst-case sizes, which
+/// do depend on `N`, are derived (postcard's `MaxSize`, `size.rs`).
 pub const SCHEMA: &str = concat!(
     "crill-protocol schema\n",
     "Message = enum { 0 Hello(Hello), 1 HelloAck(HelloAck), 2 Sensor(SensorFrame), ",

@@ -6,7 +6,8 @@
 //! until heapless refuses one). The recorded schema must equal `protocol::SCHEMA` line
 //! for line, so changing any wire type without changing the text fails here; and the
 //! worst-case sizes computed from the recorded schema must equal `MAX_FRAME` and the
-//! per-variant bounds, so the hand-written `MaxEncodedSize` impls cannot drift either.
+//! per-variant bounds, so neither postcard's derived `MaxSize` nor the per-variant
+//! table can drift either.
 
 // Test code may panic and cast freely: the panic contract (`[workspace.lints]`,
 // protocol/README.md "Panic contract") is for library code.

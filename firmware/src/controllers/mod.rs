@@ -3,7 +3,7 @@
 //! every kind the firmware offers (what the control loop holds).
 //!
 //! Every controller is a fixed-size value: no heap (the crate has no `alloc` at all),
-//! no panics on any input, bounded work per tick. Its size is `size_of` of the type and
+//! bounded work per tick, and under the [panic contract](protocol#panic-contract). Its size is `size_of` of the type and
 //! is reported by [`Controller::state_bytes`] and by `host-sim footprint`; the ch. 6/7
 //! controllers are held to a budget of [`BUDGET_BYTES`] by a compile-time assertion and
 //! a test.
@@ -299,7 +299,8 @@ pub trait Controller {
     /// [`ConfigError`] if `cfg` is unusable; the controller is then left unchanged.
     fn init(&mut self, cfg: &ControllerConfig, seed: u64) -> Result<(), ConfigError>;
 
-    /// One control tick (see the module docs). Never panics; `inputs` should have
+    /// One control tick (see the module docs). Must not panic ([panic
+    /// contract](protocol#panic-contract)); `inputs` should have
     /// [`Controller::sensor_shape`] (missing values read as 0).
     fn step(&mut self, inputs: &Inputs) -> Step;
 

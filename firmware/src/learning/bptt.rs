@@ -1,5 +1,5 @@
 //! Truncated backpropagation through time (BPTT) for the recurrent nets, with a
-//! fixed-size history: no heap, no panics.
+//! fixed-size history: no heap (and the [panic contract](protocol#panic-contract)).
 //!
 //! [`super::backprop`] trains recurrent nets one step in time (Elman's scheme: the
 //! context is treated as an input, no error reaches earlier steps). That cannot assign
