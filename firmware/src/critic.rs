@@ -217,8 +217,9 @@ pub fn combine(how: Combine, xs: &[f32]) -> Option<f32> {
         Combine::Sum | Combine::Mean => rest.iter().for_each(|x| acc += *x),
     }
     if how == Combine::Mean {
-        // `xs` is not empty, so the divisor is at least 1. Exact: the readings of one
-        // sensor type, at most `protocol::MAX_RANGE` = 12, far below f32's 2^24.
+        // `xs` is not empty, so the divisor is at least 1. The cast cannot panic; it is
+        // exact up to 2^24 readings, and the critic's are one sensor type's (at most
+        // `protocol::MAX_RANGE` = 12).
         #[allow(clippy::cast_precision_loss)]
         let n = xs.len() as f32;
         acc /= n;

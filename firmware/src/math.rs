@@ -151,8 +151,8 @@ pub fn softmax(xs: &mut [f32]) {
     // The maximum contributes exp(0) = 1, so sum ≥ 1 (the approximate backend gives
     // ≈ 1); the guard keeps the division safe regardless.
     if !(sum.is_finite() && sum > 0.0) {
-        // Exact: the nets' softmax lengths are output and gate counts (at most
-        // `protocol::MAX_OUTPUTS`/`MAX_GATE` = 4), far below f32's 2^24.
+        // Cannot panic; exact up to 2^24 elements, and the nets' softmax lengths are
+        // output and gate counts (at most `protocol::MAX_OUTPUTS`/`MAX_GATE` = 4).
         #[allow(clippy::cast_precision_loss)]
         let u = 1.0 / xs.len() as f32;
         xs.iter_mut().for_each(|x| *x = u);

@@ -3,10 +3,10 @@
 //! every kind the firmware offers (what the control loop holds).
 //!
 //! Every controller is a fixed-size value: no heap (the crate has no `alloc` at all),
-//! bounded work per tick, and under the [panic contract](protocol#panic-contract). Its size is `size_of` of the type and
-//! is reported by [`Controller::state_bytes`] and by `host-sim footprint`; the ch. 6/7
-//! controllers are held to a budget of [`BUDGET_BYTES`] by a compile-time assertion and
-//! a test.
+//! bounded work per tick, and under the [panic contract](protocol#panic-contract). Its
+//! size is `size_of` of the type and is reported by [`Controller::state_bytes`] and by
+//! `host-sim footprint`; the ch. 6/7 controllers are held to a budget of
+//! [`BUDGET_BYTES`] by a compile-time assertion and a test.
 //!
 //! # One tick (docs/ARCHITECTURE.md "One tick")
 //! [`Controller::step`] with the frame `x_t`: (1) the critic judges `a_{t−1}` from
