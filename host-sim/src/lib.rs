@@ -8,6 +8,7 @@ pub mod draw;
 pub mod experiments;
 pub mod footprint;
 pub mod link;
+pub mod plots;
 pub mod render;
 pub mod report;
 pub mod validate;

@@ -5,7 +5,7 @@
 //!
 //! `host-sim render --world NAME|FILE [--trace TRACE.csv] --out FILE.png|FILE.svg`.
 
-use crate::draw::{Anchor, Canvas, Color, Pt, Style, Transform};
+use crate::draw::{Anchor, Canvas, Color, Pt, Style, TextLayout, Transform, layout};
 use crate::world::cli::CliError;
 use crate::world::lights::touches;
 use crate::world::{SensorKind, Shape, Sim, Task, Trace, V2, World};
@@ -21,6 +21,8 @@ pub struct RenderOptions {
     pub labels: bool,
     /// Draw the reference-optimum path (sequence worlds; computes it if needed).
     pub optimum: bool,
+    /// A caption under the legend (wrapped into the width).
+    pub caption: Option<String>,
 }
 
 impl Default for RenderOptions {
@@ -30,6 +32,7 @@ impl Default for RenderOptions {
             beams: true,
             labels: true,
             optimum: false,
+            caption: None,
         }
     }
 }
@@ -86,6 +89,7 @@ pub fn run_cli(args: &RenderArgs) -> Result<(), CliError> {
         beams: !args.no_beams,
         labels: true,
         optimum: args.optimum,
+        caption: None,
     };
     let canvas = render_world(&world, None, trace.as_ref(), &opts);
     canvas.save(out).map_err(|e| CliError(e.to_string()))?;
@@ -121,24 +125,6 @@ pub fn render_world(
     trace: Option<&Trace>,
     opts: &RenderOptions,
 ) -> Canvas {
-    let w = opts.width_px.max(100) as f64;
-    let header = if opts.labels { 34.0 } else { 0.0 };
-    let footer = if opts.labels { 30.0 } else { 0.0 };
-    let margin = 14.0;
-    let scale = (w - 2.0 * margin) / world.size.x;
-    let h = (world.size.y * scale + 2.0 * margin + header + footer).ceil();
-    let mut c = Canvas::new(w as u32, h as u32);
-    c.set_background(Color::rgb(255, 255, 255));
-    let t = Transform::fit(
-        (0.0, 0.0),
-        (world.size.x, world.size.y),
-        (0.0, header, w, h - header - footer),
-        margin,
-        true,
-    );
-    c.set_transform(t);
-    let px = 1.0 / t.scale(); // one pixel in world units
-
     // the state to show
     let own;
     let sim = match sim {
@@ -148,15 +134,42 @@ pub fn render_world(
             &own
         }
     };
+    let w = opts.width_px.max(100) as f64;
+    let labels = opts.labels.then(|| Labels::new(world, sim, trace, opts, w));
+    let header = labels.as_ref().map_or(0.0, |l| l.header);
+    let footer = labels.as_ref().map_or(0.0, |l| l.footer);
+    let scale = (w - 2.0 * MARGIN) / world.size.x;
+    let h = (world.size.y * scale + 2.0 * MARGIN + header + footer).ceil();
+    let mut c = Canvas::new(w as u32, h as u32);
+    c.set_background(Color::rgb(255, 255, 255));
+    let t = Transform::fit(
+        (0.0, 0.0),
+        (world.size.x, world.size.y),
+        (0.0, header, w, h - header - footer),
+        MARGIN,
+        true,
+    );
+    c.set_transform(t);
+    draw_objects(&mut c, world);
+    draw_paths(&mut c, world, trace, opts);
+    draw_lights(&mut c, world, sim, w);
+    draw_robot(&mut c, world, sim, opts);
+    if let Some(l) = labels {
+        l.draw(&mut c);
+    }
+    c
+}
 
-    // floor
+/// Blank border around the arena, pixels.
+const MARGIN: f64 = 14.0;
+
+/// Floor, objects (low ones first, then solids, then walls) and the enclosure.
+fn draw_objects(c: &mut Canvas, world: &World) {
     c.rect(
         (0.0, 0.0),
         (world.size.x, world.size.y),
         &Style::fill(FLOOR),
     );
-
-    // objects: low (bump-only) first, then solids, then walls
     for o in &world.objects {
         if let (Some(out), false) = (o.outline(), o.flags.range) {
             let pts: Vec<Pt> = out.iter().map(|&v| pt(v)).collect();
@@ -201,14 +214,15 @@ pub fn render_world(
             c.polygon(&pts, &Style::stroke(OPAQUE_EDGE, 2.0).dashed(2.0, 2.0));
         }
     }
-    // enclosure
     c.rect(
         (0.0, 0.0),
         (world.size.x, world.size.y),
         &Style::stroke(WALL, 4.0),
     );
+}
 
-    // optimum path
+/// The reference-optimum path (when asked for) and the trajectory.
+fn draw_paths(c: &mut Canvas, world: &World, trace: Option<&Trace>, opts: &RenderOptions) {
     if opts.optimum
         && let Some(p) = world.optimal_path()
     {
@@ -220,8 +234,6 @@ pub fn render_world(
         }
         c.polyline(&pts, &Style::stroke(OPTIMUM, 1.5).dashed(6.0, 4.0));
     }
-
-    // trajectory
     if let Some(tr) = trace
         && !tr.points.is_empty()
     {
@@ -229,8 +241,11 @@ pub fn render_world(
         c.polyline(&pts, &Style::stroke(TRACK, 1.5));
         c.circle_px(pts[0], 3.5, &Style::fill_stroke(Color::WHITE, TRACK, 1.5));
     }
+}
 
-    // lights
+/// Lights (lit, unlit, extinguished) with the order numbers of sequence worlds.
+fn draw_lights(c: &mut Canvas, world: &World, sim: &Sim, w: f64) {
+    let px = 1.0 / c.transform().scale(); // one pixel in world units
     let lr = world.constants.light_radius.max(2.0 * px);
     let touch = world.touch_distance();
     for (i, l) in world.lights.iter().enumerate() {
@@ -258,14 +273,22 @@ pub fn render_world(
             c.text(
                 (l.pos.x + off, l.pos.y + off),
                 &label,
-                14.0,
+                label_size(w),
                 if on { Color::rgb(170, 90, 0) } else { WALL },
                 Anchor::Middle,
             );
         }
     }
+}
 
-    // robot and beams
+/// Text size of a picture `w` pixels wide: the 5×7 font at scale 2 (14 px) on wide
+/// pictures, scale 1 on narrow ones.
+fn label_size(w: f64) -> f32 {
+    if w >= 700.0 { 14.0 } else { 7.0 }
+}
+
+/// The robot: beams and rays (when asked for), body, sensors, heading.
+fn draw_robot(c: &mut Canvas, world: &World, sim: &Sim, opts: &RenderOptions) {
     let pose = sim.pose();
     let p = pose.pos();
     let r = world.robot.radius;
@@ -289,14 +312,12 @@ pub fn render_world(
             SensorKind::Bump => {
                 let hit = readings.bump.get(bump_i).copied().unwrap_or(false);
                 bump_i += 1;
-                (
-                    if hit {
-                        Color::rgb(230, 0, 0)
-                    } else {
-                        Color::rgb(40, 40, 40)
-                    },
-                    2.5,
-                )
+                let col = if hit {
+                    Color::rgb(230, 0, 0)
+                } else {
+                    Color::rgb(40, 40, 40)
+                };
+                (col, 2.5)
             }
             SensorKind::Range => (BEAM, 2.0),
             SensorKind::Light => (Color::rgb(240, 170, 0), 2.0),
@@ -305,85 +326,171 @@ pub fn render_world(
     }
     if world.robot.kind != crate::world::RobotKind::Absolute {
         let u = crate::world::geometry::unit_deg(pose.heading_deg);
-        c.line(
-            pt(p),
-            pt(p + u * (r * 1.6)),
-            &Style::stroke(ROBOT_EDGE, 2.5),
-        );
+        let st = Style::stroke(ROBOT_EDGE, 2.5);
+        c.line(pt(p), pt(p + u * (r * 1.6)), &st);
     } else {
         // the absolute robot has no heading: mark north (its sensor frame) faintly
-        c.line(
-            pt(p),
-            pt(p + V2::new(0.0, r * 0.9)),
-            &Style::stroke(ROBOT_EDGE, 1.0),
-        );
+        let st = Style::stroke(ROBOT_EDGE, 1.0);
+        c.line(pt(p), pt(p + V2::new(0.0, r * 0.9)), &st);
+    }
+}
+
+/// The title (wrapped into the width), the legend (in rows that fit the width) and the
+/// caption, laid out before the arena so the header and footer have their heights.
+struct Labels {
+    size: f32,
+    title: TextLayout,
+    legend: Vec<Vec<(Style, String)>>,
+    caption: Option<TextLayout>,
+    header: f64,
+    footer: f64,
+}
+
+impl Labels {
+    fn new(
+        world: &World,
+        sim: &Sim,
+        trace: Option<&Trace>,
+        opts: &RenderOptions,
+        w: f64,
+    ) -> Labels {
+        let size = label_size(w);
+        let room = w - 2.0 * MARGIN;
+        let title = TextLayout::fit(&title_of(world, sim, trace, opts), room, size, 7.0, 3);
+        let legend = legend_rows(legend_entries(world, trace, opts), size, room);
+        let caption = opts
+            .caption
+            .as_deref()
+            .map(|t| TextLayout::fit(t, room, size, 7.0, 2));
+        let header =
+            34.0f64.max(19.0 - layout::text_height(title.size) / 2.0 + title.height() + 8.0);
+        let rows = legend.len().max(1) as f64;
+        let cap_h = caption.as_ref().map_or(0.0, |c| c.height() + 6.0);
+        let footer = 30.0 + (rows - 1.0) * Self::row_h(size) + cap_h;
+        Labels {
+            size,
+            title,
+            legend,
+            caption,
+            header,
+            footer,
+        }
     }
 
-    // labels
-    if opts.labels {
+    fn swatch_h(size: f32) -> f64 {
+        if size > 7.0 { 6.0 } else { 4.0 }
+    }
+
+    fn row_h(size: f32) -> f64 {
+        2.0 * Self::swatch_h(size) + 8.0
+    }
+
+    fn draw(&self, c: &mut Canvas) {
         c.set_transform(Transform::identity());
-        let mut title = format!(
-            "{}  {}x{}  {} robot",
-            world.name,
-            world.size.x,
-            world.size.y,
-            world.robot.kind.keyword()
-        );
-        if world.task == Task::Sequence {
-            title.push_str(&format!(
-                "  lights {}/{} out  tick {}",
-                sim.lights_extinguished(),
-                world.light_count(),
-                trace
-                    .and_then(|t| t.points.last())
-                    .map(|p| p.tick)
-                    .unwrap_or(sim.tick())
-            ));
-            if opts.optimum
-                && let Some(o) = world.optimal_ticks()
-            {
-                title.push_str(&format!("  optimum {o} ticks"));
+        c.text_layout((MARGIN, 19.0), &self.title, WALL, Anchor::Start);
+        let h = f64::from(c.height());
+        let sw_h = Self::swatch_h(self.size);
+        let mut y = h - self.footer + 13.0;
+        for row in &self.legend {
+            let mut x = MARGIN;
+            for (sw, label) in row {
+                c.rect((x, y - sw_h), (x + 2.5 * sw_h, y + sw_h), sw);
+                c.text((x + 3.5 * sw_h, y), label, self.size, WALL, Anchor::Start);
+                x += entry_width(label, self.size);
             }
+            y += Self::row_h(self.size);
         }
-        // the 5×7 font at scale 2 (14 px) on wide pictures, scale 1 on narrow ones
-        let ts: f32 = if w >= 700.0 { 14.0 } else { 7.0 };
-        c.text(
-            (margin, header / 2.0 + 2.0),
-            &title,
-            ts,
-            WALL,
-            Anchor::Start,
-        );
-        let y = h - footer / 2.0 - 2.0;
-        let mut x = margin;
-        let sw_h = if ts > 7.0 { 6.0 } else { 4.0 };
-        let legend = |c: &mut Canvas, sw: Style, label: &str, x: &mut f64| {
-            c.rect((*x, y - sw_h), (*x + 2.5 * sw_h, y + sw_h), &sw);
-            c.text((*x + 3.5 * sw_h, y), label, ts, WALL, Anchor::Start);
-            *x += 5.0 * sw_h + Canvas::text_width(label, ts) as f64 + 2.0 * sw_h;
-        };
-        let building = Style::fill_stroke(BUILDING, WALL, 1.5);
-        legend(&mut c, building, "building/wall: bump+range", &mut x);
-        if world.objects.iter().any(|o| o.flags.bump && !o.flags.range) {
-            let low = Style::fill_stroke(LOW_FILL, LOW_EDGE, 1.5);
-            legend(&mut c, low, "low obstacle: bump", &mut x);
-        }
-        if !world.lights.is_empty() {
-            let label = if world.task == Task::Sequence {
-                "lit light"
-            } else {
-                "light"
-            };
-            legend(&mut c, Style::fill_stroke(LIT, WALL, 1.5), label, &mut x);
-        }
-        if trace.is_some() {
-            legend(&mut c, Style::fill(TRACK), "trace", &mut x);
-        }
-        if opts.optimum {
-            legend(&mut c, Style::fill(OPTIMUM), "optimum", &mut x);
+        if let Some(cap) = &self.caption {
+            let y = y - Self::row_h(self.size) + 13.0 + layout::text_height(cap.size) / 2.0;
+            c.text_layout((MARGIN, y), cap, Color::BLACK, Anchor::Start);
         }
     }
-    c
+}
+
+/// The title line: world, size, robot; lights out and tick of sequence worlds.
+fn title_of(world: &World, sim: &Sim, trace: Option<&Trace>, opts: &RenderOptions) -> String {
+    let mut title = format!(
+        "{}  {}x{}  {} robot",
+        world.name,
+        world.size.x,
+        world.size.y,
+        world.robot.kind.keyword()
+    );
+    if world.task == Task::Sequence {
+        title.push_str(&format!(
+            "  lights {}/{} out  tick {}",
+            sim.lights_extinguished(),
+            world.light_count(),
+            trace
+                .and_then(|t| t.points.last())
+                .map(|p| p.tick)
+                .unwrap_or(sim.tick())
+        ));
+        if opts.optimum
+            && let Some(o) = world.optimal_ticks()
+        {
+            title.push_str(&format!("  optimum {o} ticks"));
+        }
+    }
+    title
+}
+
+/// The legend's swatches and labels.
+fn legend_entries(
+    world: &World,
+    trace: Option<&Trace>,
+    opts: &RenderOptions,
+) -> Vec<(Style, String)> {
+    let mut out = vec![(
+        Style::fill_stroke(BUILDING, WALL, 1.5),
+        "building/wall: bump+range".to_string(),
+    )];
+    if world.objects.iter().any(|o| o.flags.bump && !o.flags.range) {
+        let low = Style::fill_stroke(LOW_FILL, LOW_EDGE, 1.5);
+        out.push((low, "low obstacle: bump".into()));
+    }
+    if !world.lights.is_empty() {
+        let label = if world.task == Task::Sequence {
+            "lit light"
+        } else {
+            "light"
+        };
+        out.push((Style::fill_stroke(LIT, WALL, 1.5), label.into()));
+    }
+    if trace.is_some() {
+        out.push((Style::fill(TRACK), "trace".into()));
+    }
+    if opts.optimum {
+        out.push((Style::fill(OPTIMUM), "optimum".into()));
+    }
+    out
+}
+
+/// Horizontal room a legend entry takes: swatch, gap, label, gap.
+fn entry_width(label: &str, size: f32) -> f64 {
+    let sw_h = Labels::swatch_h(size);
+    5.0 * sw_h + Canvas::text_width(label, size) as f64 + 2.0 * sw_h
+}
+
+/// Legend entries in rows no wider than `room` (a label too wide alone is ellipsised).
+fn legend_rows(entries: Vec<(Style, String)>, size: f32, room: f64) -> Vec<Vec<(Style, String)>> {
+    let mut rows: Vec<Vec<(Style, String)>> = Vec::new();
+    let mut x = 0.0;
+    for (sw, label) in entries {
+        let sw_h = Labels::swatch_h(size);
+        let label = layout::ellipsise(&label, room - 3.5 * sw_h, size, false);
+        // the last entry's trailing gap may hang over the edge
+        let need = entry_width(&label, size) - 3.5 * sw_h;
+        match rows.last_mut() {
+            Some(row) if x + need <= room => row.push((sw, label.clone())),
+            _ => {
+                rows.push(vec![(sw, label.clone())]);
+                x = 0.0;
+            }
+        }
+        x += entry_width(&label, size);
+    }
+    rows
 }
 
 /// A simulator placed at the end of a trace, with the lights switched as the trace

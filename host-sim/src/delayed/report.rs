@@ -856,17 +856,10 @@ fn examples(r: &StudyReport, s: &Settings, dir: &Path) -> Result<(), DelayedErro
         );
         let opts = crate::render::RenderOptions {
             width_px: 480,
+            caption: Some(caption),
             ..crate::render::RenderOptions::default()
         };
-        let mut c = crate::render::render_world(&world, None, Some(trace), &opts);
-        c.set_transform(crate::draw::Transform::identity());
-        c.text(
-            (8.0, f64::from(c.height()) - 8.0),
-            &caption,
-            10.0,
-            crate::draw::Color::BLACK,
-            crate::draw::Anchor::Start,
-        );
+        let c = crate::render::render_world(&world, None, Some(trace), &opts);
         let png = c.to_png().map_err(|e| DelayedError::Io(e.to_string()))?;
         let p = dir.join(name);
         std::fs::write(&p, png).map_err(|e| io(&p)(e.to_string()))?;

@@ -21,6 +21,9 @@
 //! pixels ([`Transform::identity`]).
 
 pub mod font;
+pub mod layout;
+
+pub use layout::{Rect, TextBox, TextLayout};
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -266,6 +269,7 @@ pub struct Canvas {
     background: Color,
     transform: Transform,
     ops: Vec<Op>,
+    frames: Vec<Rect>,
 }
 
 impl Canvas {
@@ -277,6 +281,7 @@ impl Canvas {
             background: Color::WHITE,
             transform: Transform::identity(),
             ops: Vec::new(),
+            frames: Vec::new(),
         }
     }
 
@@ -371,9 +376,70 @@ impl Canvas {
         });
     }
 
+    /// Lines of a [`TextLayout`], the first line's vertical centre at `at` (user
+    /// coordinates), each further line [`layout::line_height`] pixels lower. Returns
+    /// the pixel y of the bottom of the last line's ink.
+    pub fn text_layout(&mut self, at: Pt, t: &TextLayout, color: Color, anchor: Anchor) -> f64 {
+        let (x, y) = self.transform.apply(at);
+        let step = layout::line_height(t.size) as f32;
+        let saved = std::mem::replace(&mut self.transform, Transform::identity());
+        for (i, line) in t.lines.iter().enumerate() {
+            let y = y + step * i as f32;
+            self.text((f64::from(x), f64::from(y)), line, t.size, color, anchor);
+        }
+        self.transform = saved;
+        f64::from(y) - layout::text_height(t.size) / 2.0 + t.height()
+    }
+
     /// Width in pixels a text of `size_px` takes in the PNG rendering.
     pub fn text_width(text: &str, size_px: f32) -> f32 {
-        (font::text_width_units(text) * font_scale(size_px)) as f32
+        layout::text_width(text, size_px) as f32
+    }
+
+    /// Declare a frame (a plot area, in pixels): texts must lie either inside it or
+    /// outside it ([`Canvas::layout_problems`]). Draws nothing.
+    pub fn add_frame(&mut self, r: Rect) {
+        self.frames.push(r);
+    }
+
+    /// The frames declared so far.
+    pub fn frames(&self) -> &[Rect] {
+        &self.frames
+    }
+
+    /// The ink rectangle (pixels, PNG rendering) of every non-empty text drawn.
+    pub fn text_boxes(&self) -> Vec<TextBox> {
+        self.ops
+            .iter()
+            .filter_map(|op| match op {
+                Op::Text {
+                    at,
+                    text,
+                    size,
+                    anchor,
+                    ..
+                } if !text.is_empty() => {
+                    let (x0, y0) = text_origin(*at, text, *size, *anchor);
+                    Some(TextBox {
+                        text: text.clone(),
+                        rect: Rect::new(
+                            f64::from(x0),
+                            f64::from(y0),
+                            layout::text_width(text, *size),
+                            layout::text_height(*size),
+                        ),
+                    })
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Texts outside the canvas, overlapping each other or crossing a frame
+    /// ([`layout::problems`]); empty when the picture's text layout is clean.
+    pub fn layout_problems(&self) -> Vec<String> {
+        let page = Rect::new(0.0, 0.0, f64::from(self.width), f64::from(self.height));
+        layout::problems(page, &self.text_boxes(), &self.frames)
     }
 
     /// Render to PNG bytes.
@@ -467,14 +533,7 @@ impl Canvas {
                         continue;
                     }
                     let k = font_scale(*size) as f32;
-                    let w = Canvas::text_width(text, *size);
-                    let x0 = match anchor {
-                        Anchor::Start => at.0,
-                        Anchor::Middle => at.0 - w / 2.0,
-                        Anchor::End => at.0 - w,
-                    }
-                    .round();
-                    let y0 = (at.1 - font::GLYPH_H as f32 * k / 2.0).round();
+                    let (x0, y0) = text_origin(*at, text, *size, *anchor);
                     let mut paint = paint_of(*color);
                     paint.anti_alias = false;
                     for (ci, ch) in text.chars().enumerate() {
@@ -615,13 +674,20 @@ impl Canvas {
     }
 }
 
-fn font_scale(size_px: f32) -> usize {
-    let k = (size_px / font::GLYPH_H as f32).round();
-    if k.is_finite() && k >= 1.0 {
-        (k as usize).min(64)
-    } else {
-        1
+use layout::font_scale;
+
+/// Top-left pixel of a text's ink in the PNG rendering.
+fn text_origin(at: (f32, f32), text: &str, size: f32, anchor: Anchor) -> (f32, f32) {
+    let k = font_scale(size) as f32;
+    let w = Canvas::text_width(text, size);
+    let x0 = match anchor {
+        Anchor::Start => at.0,
+        Anchor::Middle => at.0 - w / 2.0,
+        Anchor::End => at.0 - w,
     }
+    .round();
+    let y0 = (at.1 - font::GLYPH_H as f32 * k / 2.0).round();
+    (x0, y0)
 }
 
 fn xml_escape(s: &str) -> String {
