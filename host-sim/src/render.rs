@@ -269,9 +269,20 @@ fn draw_lights(c: &mut Canvas, world: &World, sim: &Sim, w: f64) {
         c.circle(pt(l.pos), lr, &Style::fill_stroke(fill, WALL, 1.5));
         if world.task == Task::Sequence {
             let label = format!("{}", l.order);
+            // up and right of the light, or towards the arena's inside near a wall
             let off = lr + 9.0 * px;
+            let dx = if l.pos.x + 2.0 * off > world.size.x {
+                -off
+            } else {
+                off
+            };
+            let dy = if l.pos.y + 2.0 * off > world.size.y {
+                -off
+            } else {
+                off
+            };
             c.text(
-                (l.pos.x + off, l.pos.y + off),
+                (l.pos.x + dx, l.pos.y + dy),
                 &label,
                 label_size(w),
                 if on { Color::rgb(170, 90, 0) } else { WALL },

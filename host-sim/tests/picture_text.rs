@@ -22,6 +22,15 @@ fn assert_clean(what: &str, c: &Canvas) {
         problems.join("\n")
     );
     assert!(!c.text_boxes().is_empty(), "{what}: no text at all");
+    // to look at them: PICTURE_TEXT_OUT=/some/dir cargo test --test picture_text
+    if let Some(dir) = std::env::var_os("PICTURE_TEXT_OUT") {
+        let name: String = what
+            .chars()
+            .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '-' })
+            .collect();
+        let path = std::path::Path::new(&dir).join(format!("{name}.png"));
+        c.save(&path).expect("save");
+    }
 }
 
 #[test]

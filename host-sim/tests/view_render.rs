@@ -294,3 +294,56 @@ fn a_world_without_a_fitting_controller_starts_in_manual_driving() {
     assert_eq!(m.controller_name(), "meeden");
     assert_eq!(manual_code(RobotKind::Track, Key::Up), Some(1));
 }
+
+/// Whether a bordered panel's title runs into its top-right corner (ratatui cuts
+/// titles at the border): every `┐` must have a border cell `─` left of it.
+fn clipped_titles(buf: &Buffer) -> Vec<String> {
+    let a = buf.area;
+    let mut out = Vec::new();
+    for y in a.y..a.y + a.height {
+        for x in a.x + 1..a.x + a.width {
+            let sym = |x| {
+                buf.cell((x, y))
+                    .map(|c| c.symbol().to_string())
+                    .unwrap_or_default()
+            };
+            if sym(x) == "┐" && sym(x - 1) != "─" {
+                let row: String = (a.x..a.x + a.width).map(sym).collect();
+                out.push(format!("row {y}: {row}"));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn panel_titles_are_not_clipped_at_the_default_and_the_minimum_size() {
+    for (w, h) in [(120, 40), (MIN_WIDTH, MIN_HEIGHT)] {
+        for controller in ["crill-mlp", "merge-v2", "meeden"] {
+            let mut a = app(Some(controller), None);
+            a.advance(Budget::ticks(50));
+            let buf = render_to_buffer(&a, w, h).expect("draw");
+            let bad = clipped_titles(&buf);
+            assert!(
+                bad.is_empty(),
+                "{controller} at {w}x{h}:\n{}",
+                bad.join("\n")
+            );
+        }
+    }
+}
+
+#[test]
+fn panel_titles_leave_out_what_does_not_fit() {
+    use host_sim::view::render::panel_title;
+    assert_eq!(
+        panel_title(&["weights", "6 blocks", "per block"], 40),
+        " weights · 6 blocks · per block "
+    );
+    assert_eq!(
+        panel_title(&["weights", "6 blocks", "per block"], 25),
+        " weights · 6 blocks "
+    );
+    let t = panel_title(&["a-very-long-world-name-from-a-file", "tick 3"], 20);
+    assert!(t.chars().count() <= 17 && t.ends_with("... "), "{t:?}");
+}

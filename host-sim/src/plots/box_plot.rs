@@ -78,7 +78,7 @@ pub fn box_plot(p: &BoxPlot) -> Canvas {
     let below_title = header(&mut c, &title, Anchor::Middle, 22.0);
     let notes = p.groups.iter().any(|g| g.note.is_some());
     let notes_h = if notes { 18.0 } else { 0.0 };
-    let top = 70.0f64.max(below_title + 21.0 + notes_h);
+    let top = 70.0f64.max(below_title + 25.0 + notes_h);
     let mut fr = Frame {
         area: Rect::new(80.0, top, width - 110.0, height - top - 110.0),
         x: (0.0, n as f64),

@@ -49,7 +49,7 @@ pub fn curves(p: &Curves) -> Canvas {
         (p.subtitle.as_str(), AXIS),
     ];
     let below_title = header(&mut c, &title, Anchor::Start, 22.0);
-    let top = 70.0f64.max(below_title + 21.0);
+    let top = 70.0f64.max(below_title + 25.0);
     let narrow = width < NARROW;
     let right = if narrow { PAD + 16.0 } else { 260.0 };
     let legend_h = if narrow {

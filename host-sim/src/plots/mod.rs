@@ -115,10 +115,15 @@ pub fn one_line(text: &str, room: f64, size: f32) -> TextLayout {
 pub fn legend(c: &mut Canvas, entries: &[(&str, Color, f32)], at: Pt, row: f64) {
     c.set_transform(Transform::identity());
     let room = f64::from(c.width()) - at.0 - 30.0 - PAD;
+    // one size for all labels: the smallest any of them needs
+    let size = entries
+        .iter()
+        .map(|(label, _, _)| one_line(label, room, TEXT).size)
+        .fold(TEXT, f32::min);
     for (i, (label, col, w)) in entries.iter().enumerate() {
         let y = at.1 + row * i as f64;
         c.line((at.0, y), (at.0 + 24.0, y), &Style::stroke(*col, *w));
-        let t = one_line(label, room, TEXT);
+        let t = one_line(label, room, size);
         c.text_layout((at.0 + 30.0, y), &t, Color::BLACK, Anchor::Start);
     }
 }

@@ -52,7 +52,7 @@ pub fn score_chart_sized(
         } else {
             0.0
         };
-    let top = 60.0f64.max(below_title + 21.0);
+    let top = 60.0f64.max(below_title + 25.0);
     let y_ticks = Ticks::about(6);
     let mut fr = Frame {
         area: Rect::new(70.0, top, w - 70.0 - right, (h - top - bottom).max(1.0)),

@@ -171,13 +171,9 @@ impl ViewApp {
         let lit = sim.current_light();
         let open = world.task == Task::Open;
         let glyph = robot_glyph(self.heading_hint());
-        let title = format!(
-            " {} · lights {}/{} · tick {} ",
-            world.name,
-            sim.lights_extinguished(),
-            sim.light_count(),
-            sim.tick()
-        );
+        let lights = format!("lights {}/{}", sim.lights_extinguished(), sim.light_count());
+        let tick = format!("tick {}", sim.tick());
+        let title = panel_title(&[&world.name, &lights, &tick], area.width);
         let canvas = Canvas::default()
             .block(Block::bordered().title(title))
             .marker(Marker::Braille)
@@ -287,12 +283,13 @@ impl ViewApp {
             .iter()
             .map(|(t, r)| (t as f64, f64::from(r)))
             .collect();
-        let title = format!(
-            " reward {:.2}  punish {:.2}  (rate, last {} ticks) ",
+        let rates = format!(
+            "reward {:.2}  punish {:.2}",
             c.window.reward_rate(),
-            c.window.punish_rate(),
-            c.window.len()
+            c.window.punish_rate()
         );
+        let window = format!("(rate, last {} ticks)", c.window.len());
+        let title = panel_title(&[&rates, &window], area.width);
         let block = Block::bordered().title(title);
         let (rates_area, error_area) = if c.error.is_empty() {
             (area, None)
@@ -341,7 +338,10 @@ impl ViewApp {
                 .collect();
             frame.render_widget(
                 Sparkline::default()
-                    .block(Block::bordered().title(format!(" training error {last:.4} ")))
+                    .block(Block::bordered().title(panel_title(
+                        &[&format!("training error {last:.4}")],
+                        a.width,
+                    )))
                     .style(Style::default().fg(Color::LightBlue))
                     .data(&data),
                 a,
@@ -456,10 +456,11 @@ impl ViewApp {
             }
             lines.push(Line::from(s));
         }
-        let title = match self.mode {
-            Mode::Controller => " sensors · controller ".to_string(),
-            Mode::Manual => " sensors · MANUAL ".to_string(),
+        let mode = match self.mode {
+            Mode::Controller => "controller",
+            Mode::Manual => "MANUAL",
         };
+        let title = panel_title(&["sensors", mode], area.width);
         frame.render_widget(
             Paragraph::new(lines).block(Block::bordered().title(title)),
             area,
@@ -469,18 +470,16 @@ impl ViewApp {
     fn draw_weights(&self, frame: &mut Frame<'_>, area: Rect) {
         let w = &self.weights;
         let title = if self.board.is_none() {
-            " weights: none (manual driving) ".to_string()
+            panel_title(&["weights: none (manual driving)"], area.width)
         } else {
-            format!(
-                " weights · {} blocks · max|w| {:.2} · {} ",
-                w.blocks().len(),
-                w.max_abs(),
-                if self.hinton_per_block {
-                    "per block"
-                } else {
-                    "one scale"
-                }
-            )
+            let blocks = format!("{} blocks", w.blocks().len());
+            let max = format!("max|w| {:.2}", w.max_abs());
+            let scale = if self.hinton_per_block {
+                "per block"
+            } else {
+                "one scale"
+            };
+            panel_title(&["weights", &blocks, &max, scale], area.width)
         };
         let block = Block::bordered().title(title);
         let inner = block.inner(area);
@@ -526,13 +525,15 @@ impl ViewApp {
             ));
             spans.push(Span::raw(" "));
         }
+        let used: usize = spans.iter().map(|s| s.content.chars().count()).sum();
+        let room = usize::from(area.width).saturating_sub(used);
         if let Some(e) = &self.error {
             spans.push(Span::styled(
-                format!("error: {e}"),
+                cut_to(&format!("error: {e}"), room),
                 Style::default().fg(Color::Red).add_modifier(Modifier::BOLD),
             ));
         } else {
-            spans.push(Span::raw(self.message.clone()));
+            spans.push(Span::raw(cut_to(&self.message, room)));
         }
         frame.render_widget(Paragraph::new(Line::from(spans)), area);
     }
@@ -618,6 +619,38 @@ pub fn motor_name(kind: RobotKind, m: u8) -> &'static str {
             }
         }
     }
+}
+
+/// `s` cut to `room` cells, ending in `...` when cut.
+fn cut_to(s: &str, room: usize) -> String {
+    if s.chars().count() <= room {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(room.saturating_sub(3)).collect();
+    format!("{head}...").chars().take(room).collect()
+}
+
+/// A panel title: `parts` joined by ` · `, padded by a space each side, fitted to a
+/// bordered panel `width` cells wide with at least one border cell left before the
+/// corner: trailing parts that do not fit are left out, then the first part is cut
+/// and ends in `...`.
+pub fn panel_title(parts: &[&str], width: u16) -> String {
+    let room = usize::from(width).saturating_sub(3);
+    let wrap = |n: usize| format!(" {} ", parts[..n].join(" · "));
+    for n in (1..=parts.len()).rev() {
+        let t = wrap(n);
+        if t.chars().count() <= room {
+            return t;
+        }
+    }
+    let Some(first) = parts.first() else {
+        return String::new();
+    };
+    if room < 5 {
+        return String::new();
+    }
+    let head: String = first.chars().take(room - 5).collect();
+    format!(" {head}... ")
 }
 
 fn draw_too_small(frame: &mut Frame<'_>, area: Rect) {
