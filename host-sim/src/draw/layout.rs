@@ -101,6 +101,9 @@ impl TextLayout {
     /// smaller font scale down to `min_px`; at the minimum, words longer than the
     /// width are cut and the last line ends in `...` when text is left over.
     pub fn fit(text: &str, max_w: f64, size_px: f32, min_px: f32, max_lines: usize) -> TextLayout {
+        if text_width(text, size_px) <= max_w {
+            return TextLayout::single(text, size_px);
+        }
         let max_lines = max_lines.max(1);
         let top = font_scale(size_px);
         let low = font_scale(min_px).min(top);
@@ -144,21 +147,28 @@ impl TextLayout {
 }
 
 /// Greedy word wrap into lines of at most `max_w` pixels (a word wider than that
-/// stays on a line of its own).
+/// stays on a line of its own); the spaces between words on a line are kept as they
+/// were, those at a break are dropped.
 fn wrap(text: &str, max_w: f64, size: f32) -> Vec<String> {
     let mut lines: Vec<String> = Vec::new();
     let mut cur = String::new();
-    for word in text.split(' ').filter(|w| !w.is_empty()) {
-        let candidate = if cur.is_empty() {
-            word.to_string()
-        } else {
-            format!("{cur} {word}")
-        };
-        if cur.is_empty() || text_width(&candidate, size) <= max_w {
-            cur = candidate;
-        } else {
-            lines.push(std::mem::replace(&mut cur, word.to_string()));
+    let mut sep = String::new();
+    for piece in text.split(' ') {
+        if piece.is_empty() {
+            sep.push(' ');
+            continue;
         }
+        let candidate = format!("{cur}{sep}{piece}");
+        if cur.is_empty() || text_width(&candidate, size) <= max_w {
+            cur = if cur.is_empty() {
+                piece.to_string()
+            } else {
+                candidate
+            };
+        } else {
+            lines.push(std::mem::replace(&mut cur, piece.to_string()));
+        }
+        sep = " ".to_string();
     }
     if !cur.is_empty() || lines.is_empty() {
         lines.push(cur);
@@ -261,6 +271,12 @@ mod tests {
     }
 
     #[test]
+    fn wrapping_keeps_the_spacing_within_lines() {
+        let t = TextLayout::fit("ab  cd  ef", 40.0, 7.0, 7.0, 3);
+        assert_eq!(t.lines, ["ab  cd", "ef"]);
+    }
+
+    #[test]
     fn a_word_wider_than_the_box_is_cut() {
         let t = TextLayout::fit("supercalifragilistic", 50.0, 14.0, 7.0, 3);
         assert!(t.width() <= 50.0, "{t:?}");
@@ -282,7 +298,7 @@ mod tests {
             text: "c".into(),
             rect: Rect::new(90.0, 50.0, 20.0, 10.0),
         };
-        assert!(problems(canvas, &[a.clone()], &[]).is_empty());
+        assert!(problems(canvas, std::slice::from_ref(&a), &[]).is_empty());
         assert_eq!(problems(canvas, &[a.clone(), b], &[]).len(), 1);
         assert_eq!(problems(canvas, &[c], &[]).len(), 1);
         let frame = Rect::new(20.0, 0.0, 50.0, 50.0);

@@ -289,7 +289,7 @@ impl ViewApp {
             c.window.punish_rate()
         );
         let window = format!("(rate, last {} ticks)", c.window.len());
-        let title = panel_title(&[&rates, &window], area.width);
+        let title = panel_title_sep(&[&rates, &window], "  ", area.width);
         let block = Block::bordered().title(title);
         let (rates_area, error_area) = if c.error.is_empty() {
             (area, None)
@@ -635,8 +635,13 @@ fn cut_to(s: &str, room: usize) -> String {
 /// corner: trailing parts that do not fit are left out, then the first part is cut
 /// and ends in `...`.
 pub fn panel_title(parts: &[&str], width: u16) -> String {
+    panel_title_sep(parts, " · ", width)
+}
+
+/// [`panel_title`] with the parts joined by `sep`.
+pub fn panel_title_sep(parts: &[&str], sep: &str, width: u16) -> String {
     let room = usize::from(width).saturating_sub(3);
-    let wrap = |n: usize| format!(" {} ", parts[..n].join(" · "));
+    let wrap = |n: usize| format!(" {} ", parts[..n].join(sep));
     for n in (1..=parts.len()).rev() {
         let t = wrap(n);
         if t.chars().count() <= room {
