@@ -253,6 +253,68 @@ fn sorted(mut e: Vec<WorldError>) -> Vec<WorldError> {
     e
 }
 
+/// What the lines parsed so far say (before the whole-file requirements).
+#[derive(Default)]
+struct Draft {
+    name: Option<String>,
+    description: String,
+    size: Option<V2>,
+    objects: Vec<Object>,
+    /// (light, explicit order)
+    lights: Vec<(Light, bool)>,
+    kind: Option<RobotKind>,
+    radius: Option<f64>,
+    /// (pose, heading given)
+    start: Option<(Pose, bool)>,
+    /// (spec, width given)
+    sensors: Vec<(SensorSpec, bool)>,
+    constants: Constants,
+    /// (task, line)
+    task: Option<(Task, usize)>,
+    go_signal: Option<GoSignal>,
+    max_ticks: Option<u64>,
+}
+
+/// One statement: a line's keyword and arguments (comment stripped).
+struct Statement<'a> {
+    /// 1-based line.
+    line: usize,
+    /// The keyword (first token), as spelt in [`DIRECTIVES`].
+    kw: &'static str,
+    /// The tokens after it.
+    args: &'a [&'a str],
+    /// The line without its comment.
+    content: &'a str,
+}
+
+/// Parses one directive's statement into the draft, reporting its problems.
+type Directive = fn(&mut Parser, &mut Draft, &Statement<'_>);
+
+/// Every keyword of the format with its handler, in the order the docs list them.
+const DIRECTIVES: &[(&str, Directive)] = &[
+    ("name", name),
+    ("description", description),
+    ("size", size),
+    ("wall", wall),
+    ("polygon", polygon),
+    ("box", rect),
+    ("light", light),
+    ("robot", robot),
+    ("radius", radius),
+    ("start", start),
+    ("sensor", sensor),
+    ("range_max", range_max),
+    ("light_k", light_k),
+    ("light_clamp", light_clamp),
+    ("light_radius", light_radius),
+    ("contact", contact),
+    ("noise", noise),
+    ("diagonal", diagonal),
+    ("task", task),
+    ("go_signal", go_signal),
+    ("max_ticks", max_ticks),
+];
+
 /// The description built from the lines that parsed (if size, robot and start did),
 /// and every syntax problem.
 fn parse_partial(text: &str, origin: &str) -> (Option<WorldDesc>, Vec<WorldError>) {
@@ -260,449 +322,482 @@ fn parse_partial(text: &str, origin: &str) -> (Option<WorldDesc>, Vec<WorldError
         errors: Vec::new(),
         seen: HashMap::new(),
     };
-    let default_name = std::path::Path::new(origin.trim_start_matches("builtin:"))
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| origin.to_string());
-    let mut name = None;
-    let mut description = String::new();
-    let mut size = None;
-    let mut objects = Vec::new();
-    let mut lights: Vec<(Light, bool)> = Vec::new(); // (light, explicit order)
-    let mut kind = None;
-    let mut radius = None;
-    let mut start: Option<(Pose, bool)> = None; // (pose, heading given)
-    let mut sensors: Vec<(SensorSpec, bool)> = Vec::new(); // (spec, width given)
-    let mut c = Constants::default();
-    let mut task = None;
-    let mut go_signal = None;
-    let mut max_ticks = None;
-
+    let mut draft = Draft::default();
     for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
         let content = raw.split('#').next().unwrap_or("");
         let toks: Vec<&str> = content.split_whitespace().collect();
-        let Some((&kw, args)) = toks.split_first() else {
+        let Some((&word, args)) = toks.split_first() else {
             continue;
         };
-        match kw {
-            "name" => {
-                if p.once(line, "name") && p.arity(line, kw, args, 1, 1, "name NAME") {
-                    name = Some(args[0].to_string());
-                }
-            }
-            "description" => {
-                if p.once(line, "description") {
-                    description = content
-                        .trim_start()
-                        .strip_prefix("description")
-                        .unwrap_or("")
-                        .trim()
-                        .to_string();
-                }
-            }
-            "size" => {
-                if p.once(line, "size") && p.arity(line, kw, args, 2, 2, "size W H") {
-                    let w = p.positive(line, "width", args[0]);
-                    let h = p.positive(line, "height", args[1]);
-                    if let (Some(w), Some(h)) = (w, h) {
-                        if w > 100_000.0 || h > 100_000.0 {
-                            p.err(line, "size", "at most 100000 units a side");
-                        } else {
-                            size = Some(V2::new(w, h));
-                        }
-                    }
-                }
-            }
-            "wall" => {
-                if p.arity(line, kw, args, 4, 5, "wall X1 Y1 X2 Y2 [FLAGS]") {
-                    let a = p.point(line, "x1", "y1", args[0], args[1]);
-                    let b = p.point(line, "x2", "y2", args[2], args[3]);
-                    let flags = match args.get(4) {
-                        Some(t) => p.flags(line, t),
-                        None => Some(Flags::WALL),
-                    };
-                    if let (Some(a), Some(b), Some(flags)) = (a, b, flags) {
-                        objects.push(Object {
-                            shape: Shape::Wall { a, b },
-                            flags,
-                            line,
-                        });
-                    }
-                }
-            }
-            "polygon" => {
-                if p.arity(
+        let line = i + 1;
+        match DIRECTIVES.iter().find(|(k, _)| *k == word) {
+            Some(&(kw, directive)) => {
+                let st = Statement {
                     line,
                     kw,
                     args,
-                    7,
-                    usize::MAX,
-                    "polygon FLAGS X1 Y1 X2 Y2 X3 Y3 ...",
-                ) {
-                    let flags = p.flags(line, args[0]);
-                    let coords = &args[1..];
-                    if coords.len() % 2 != 0 {
-                        p.err(
-                            line,
-                            "vertices",
-                            format!(
-                                "odd number of coordinates ({}): each vertex is X Y",
-                                coords.len()
-                            ),
-                        );
-                    } else {
-                        let mut pts = Vec::new();
-                        let mut ok = true;
-                        for (k, xy) in coords.chunks(2).enumerate() {
-                            match p.point(
-                                line,
-                                &format!("x{}", k + 1),
-                                &format!("y{}", k + 1),
-                                xy[0],
-                                xy[1],
-                            ) {
-                                Some(v) => pts.push(v),
-                                None => ok = false,
-                            }
-                        }
-                        if let (true, Some(flags)) = (ok, flags) {
-                            objects.push(Object {
-                                shape: Shape::Polygon(pts),
-                                flags,
-                                line,
-                            });
-                        }
-                    }
-                }
+                    content,
+                };
+                directive(&mut p, &mut draft, &st);
             }
-            "box" => {
-                if p.arity(line, kw, args, 4, 5, "box X Y W H [FLAGS]") {
-                    let at = p.point(line, "x", "y", args[0], args[1]);
-                    let w = p.positive(line, "w", args[2]);
-                    let h = p.positive(line, "h", args[3]);
-                    let flags = match args.get(4) {
-                        Some(t) => p.flags(line, t),
-                        None => Some(Flags::LOW),
-                    };
-                    if let (Some(at), Some(w), Some(h), Some(flags)) = (at, w, h, flags) {
-                        objects.push(Object {
-                            shape: Shape::Rect {
-                                min: at,
-                                max: at + V2::new(w, h),
-                            },
-                            flags,
-                            line,
-                        });
-                    }
-                }
-            }
-            "light" => {
-                if p.arity(line, kw, args, 2, 3, "light X Y [ORDER]") {
-                    let pos = p.point(line, "x", "y", args[0], args[1]);
-                    let order = match args.get(2) {
-                        Some(t) => match p.uint(line, "order", t) {
-                            Some(0) => {
-                                p.err(line, "order", "orders start at 1");
-                                None
-                            }
-                            Some(o) if o > MAX_LIGHTS as u64 => {
-                                p.err(line, "order", format!("at most {MAX_LIGHTS}"));
-                                None
-                            }
-                            o => o.map(|o| (o as u32, true)),
-                        },
-                        None => Some((lights.len() as u32 + 1, false)),
-                    };
-                    if let (Some(pos), Some((order, explicit))) = (pos, order) {
-                        lights.push((Light { pos, order, line }, explicit));
-                    }
-                }
-            }
-            "robot" => {
-                if p.once(line, "robot")
-                    && p.arity(line, kw, args, 1, 1, "robot track|absolute|relative")
-                {
-                    match RobotKind::from_keyword(args[0]) {
-                        Some(k) => kind = Some(k),
-                        None => p.err(
-                            line,
-                            "kind",
-                            format!(
-                                "unknown robot kind `{}` (track, absolute or relative)",
-                                args[0]
-                            ),
-                        ),
-                    }
-                }
-            }
-            "radius" => {
-                if p.once(line, "radius") && p.arity(line, kw, args, 1, 1, "radius R") {
-                    radius = p.positive(line, "radius", args[0]);
-                }
-            }
-            "start" => {
-                if p.once(line, "start") && p.arity(line, kw, args, 2, 3, "start X Y [HEADING_DEG]")
-                {
-                    let pos = p.point(line, "x", "y", args[0], args[1]);
-                    let heading = match args.get(2) {
-                        Some(t) => p.num(line, "heading", t).map(Some),
-                        None => Some(None),
-                    };
-                    if let (Some(pos), Some(h)) = (pos, heading) {
-                        start = Some((
-                            Pose {
-                                x: pos.x,
-                                y: pos.y,
-                                heading_deg: h.unwrap_or(0.0),
-                            },
-                            h.is_some(),
-                        ));
-                        if h.is_some() {
-                            p.seen.insert("start-heading", line);
-                        }
-                    }
-                }
-            }
-            "sensor" => {
-                if p.arity(
-                    line,
-                    kw,
-                    args,
-                    2,
-                    4,
-                    "sensor bump|range|light ANGLE_DEG [HALF_WIDTH_DEG] [off]",
-                ) {
-                    let sk = SensorKind::from_keyword(args[0]);
-                    if sk.is_none() {
-                        p.err(
-                            line,
-                            "kind",
-                            format!("unknown sensor kind `{}` (bump, range or light)", args[0]),
-                        );
-                    }
-                    let angle = p.num(line, "angle", args[1]);
-                    let mut rest = &args[2..];
-                    let mut enabled = true;
-                    if let Some((&last, before)) = rest.split_last() {
-                        if last == "off" {
-                            enabled = false;
-                            rest = before;
-                        } else if last == "on" {
-                            rest = before;
-                        }
-                    }
-                    let mut width = None;
-                    let mut ok = true;
-                    match rest {
-                        [] => {}
-                        [w] => {
-                            if sk == Some(SensorKind::Bump) {
-                                match p.num(line, "half_width", w) {
-                                    Some(v) if v > 0.0 && v <= 180.0 => width = Some(v),
-                                    Some(v) => {
-                                        p.err(
-                                            line,
-                                            "half_width",
-                                            format!("must be in (0, 180], got {v}"),
-                                        );
-                                        ok = false;
-                                    }
-                                    None => ok = false,
-                                }
-                            } else {
-                                p.err(
-                                    line,
-                                    "half_width",
-                                    format!("`{w}`: only bump sensors take a width (or the last word may be on/off)"),
-                                );
-                                ok = false;
-                            }
-                        }
-                        _ => {
-                            p.err(line, "sensor", "too many arguments");
-                            ok = false;
-                        }
-                    }
-                    if let (Some(kind), Some(angle), true) = (sk, angle, ok) {
-                        sensors.push((
-                            SensorSpec {
-                                kind,
-                                angle_deg: angle,
-                                half_width_deg: width.unwrap_or(0.0),
-                                enabled,
-                                line,
-                            },
-                            width.is_some(),
-                        ));
-                    }
-                }
-            }
-            "range_max" => {
-                if p.once(line, "range_max")
-                    && p.arity(line, kw, args, 1, 1, "range_max M")
-                    && let Some(v) = p.positive(line, "range_max", args[0])
-                {
-                    c.range_max = v;
-                }
-            }
-            "light_k" => {
-                if p.once(line, "light_k")
-                    && p.arity(line, kw, args, 1, 1, "light_k K")
-                    && let Some(v) = p.positive(line, "light_k", args[0])
-                {
-                    c.light_k = v;
-                }
-            }
-            "light_clamp" => {
-                if p.once(line, "light_clamp")
-                    && p.arity(line, kw, args, 1, 1, "light_clamp C")
-                    && let Some(v) = p.positive(line, "light_clamp", args[0])
-                {
-                    c.light_clamp = v;
-                }
-            }
-            "light_radius" => {
-                if p.once(line, "light_radius")
-                    && p.arity(line, kw, args, 1, 1, "light_radius R")
-                    && let Some(v) = p.non_negative(line, "light_radius", args[0])
-                {
-                    c.light_radius = v;
-                }
-            }
-            "contact" => {
-                if p.once(line, "contact")
-                    && p.arity(line, kw, args, 1, 1, "contact D")
-                    && let Some(v) = p.non_negative(line, "contact", args[0])
-                {
-                    c.contact = v;
-                }
-            }
-            "noise" => {
-                if p.arity(line, kw, args, 2, 2, "noise range|light SIGMA") {
-                    let which: Option<&'static str> = match args[0] {
-                        "range" => Some("noise range"),
-                        "light" => Some("noise light"),
-                        other => {
-                            p.err(
-                                line,
-                                "kind",
-                                format!("noise applies to `range` or `light`, not `{other}`"),
-                            );
-                            None
-                        }
-                    };
-                    if let Some(w) = which
-                        && p.once(line, w)
-                        && let Some(v) = p.non_negative(line, "sigma", args[1])
-                    {
-                        if w == "noise range" {
-                            c.noise_range = v;
-                        } else {
-                            c.noise_light = v;
-                        }
-                    }
-                }
-            }
-            "diagonal" => {
-                if p.once(line, "diagonal") && p.arity(line, kw, args, 1, 1, "diagonal unit|pixel")
-                {
-                    match args[0] {
-                        "unit" => c.diagonal = Diagonal::Unit,
-                        "pixel" => c.diagonal = Diagonal::Pixel,
-                        o => p.err(
-                            line,
-                            "diagonal",
-                            format!("`{o}`: expected `unit` or `pixel`"),
-                        ),
-                    }
-                }
-            }
-            "task" => {
-                if p.once(line, "task") && p.arity(line, kw, args, 1, 1, "task sequence|open") {
-                    match args[0] {
-                        "sequence" => task = Some((Task::Sequence, line)),
-                        "open" => task = Some((Task::Open, line)),
-                        o => p.err(
-                            line,
-                            "task",
-                            format!("`{o}`: expected `sequence` or `open`"),
-                        ),
-                    }
-                }
-            }
-            "go_signal" => {
-                if p.once(line, "go_signal")
-                    && p.arity(line, kw, args, 0, 2, "go_signal [TICK] [photo|nophoto]")
-                {
-                    let mut tick = None;
-                    let mut photo = true;
-                    let mut ok = true;
-                    for (k, a) in args.iter().enumerate() {
-                        match *a {
-                            "photo" => photo = true,
-                            "nophoto" => photo = false,
-                            t if k == 0 => match p.uint(line, "tick", t) {
-                                Some(v) => tick = Some(v),
-                                None => ok = false,
-                            },
-                            t => {
-                                p.err(
-                                    line,
-                                    "go_signal",
-                                    format!("`{t}`: expected `photo` or `nophoto`"),
-                                );
-                                ok = false;
-                            }
-                        }
-                    }
-                    if ok {
-                        go_signal = Some(GoSignal { tick, photo, line });
-                    }
-                }
-            }
-            "max_ticks" => {
-                if p.once(line, "max_ticks") && p.arity(line, kw, args, 1, 1, "max_ticks N") {
-                    match p.uint(line, "max_ticks", args[0]) {
-                        Some(0) => p.err(line, "max_ticks", "must be > 0"),
-                        Some(v) => max_ticks = Some(v),
-                        None => {}
-                    }
-                }
-            }
-            other => {
-                p.err(
-                    line,
-                    "keyword",
-                    format!(
-                        "unknown keyword `{other}` (expected one of: name, description, size, wall, polygon, box, light, robot, radius, start, sensor, range_max, light_k, light_clamp, light_radius, contact, noise, diagonal, task, go_signal, max_ticks)"
-                    ),
-                );
-            }
+            None => unknown_keyword(&mut p, line, word),
+        }
+    }
+    require_whole_file(&mut p, &draft);
+    let desc = finish(&p, draft, origin);
+    (desc, p.errors)
+}
+
+fn unknown_keyword(p: &mut Parser, line: usize, word: &str) {
+    let known: Vec<&str> = DIRECTIVES.iter().map(|(k, _)| *k).collect();
+    p.err(
+        line,
+        "keyword",
+        format!(
+            "unknown keyword `{word}` (expected one of: {})",
+            known.join(", ")
+        ),
+    );
+}
+
+impl Parser {
+    /// A singleton keyword with exactly one argument: not repeated, arity 1.
+    fn single_arg(&mut self, st: &Statement<'_>, usage: &str) -> bool {
+        self.once(st.line, st.kw) && self.arity(st.line, st.kw, st.args, 1, 1, usage)
+    }
+
+    /// A singleton constant `KW VALUE`, its value checked by `check`.
+    fn constant(
+        &mut self,
+        st: &Statement<'_>,
+        usage: &str,
+        check: fn(&mut Parser, usize, &str, &str) -> Option<f64>,
+    ) -> Option<f64> {
+        if self.single_arg(st, usage) {
+            check(self, st.line, st.kw, st.args[0])
+        } else {
+            None
         }
     }
 
-    // whole-file requirements
-    if size.is_none() && !p.seen.contains_key("size") {
+    /// Optional FLAGS argument, `default` when absent.
+    fn flags_or(&mut self, line: usize, tok: Option<&&str>, default: Flags) -> Option<Flags> {
+        match tok {
+            Some(t) => self.flags(line, t),
+            None => Some(default),
+        }
+    }
+}
+
+fn name(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if p.single_arg(st, "name NAME") {
+        d.name = Some(st.args[0].to_string());
+    }
+}
+
+fn description(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if p.once(st.line, "description") {
+        d.description = st
+            .content
+            .trim_start()
+            .strip_prefix("description")
+            .unwrap_or("")
+            .trim()
+            .to_string();
+    }
+}
+
+fn size(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !(p.once(line, "size") && p.arity(line, st.kw, args, 2, 2, "size W H")) {
+        return;
+    }
+    let w = p.positive(line, "width", args[0]);
+    let h = p.positive(line, "height", args[1]);
+    if let (Some(w), Some(h)) = (w, h) {
+        if w > 100_000.0 || h > 100_000.0 {
+            p.err(line, "size", "at most 100000 units a side");
+        } else {
+            d.size = Some(V2::new(w, h));
+        }
+    }
+}
+
+fn wall(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !p.arity(line, st.kw, args, 4, 5, "wall X1 Y1 X2 Y2 [FLAGS]") {
+        return;
+    }
+    let a = p.point(line, "x1", "y1", args[0], args[1]);
+    let b = p.point(line, "x2", "y2", args[2], args[3]);
+    let flags = p.flags_or(line, args.get(4), Flags::WALL);
+    if let (Some(a), Some(b), Some(flags)) = (a, b, flags) {
+        d.objects.push(Object {
+            shape: Shape::Wall { a, b },
+            flags,
+            line,
+        });
+    }
+}
+
+fn polygon(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    let usage = "polygon FLAGS X1 Y1 X2 Y2 X3 Y3 ...";
+    if !p.arity(line, st.kw, args, 7, usize::MAX, usage) {
+        return;
+    }
+    let flags = p.flags(line, args[0]);
+    if let (Some(pts), Some(flags)) = (vertices(p, line, &args[1..]), flags) {
+        d.objects.push(Object {
+            shape: Shape::Polygon(pts),
+            flags,
+            line,
+        });
+    }
+}
+
+/// A polygon's `X Y` pairs (every bad coordinate reported).
+fn vertices(p: &mut Parser, line: usize, coords: &[&str]) -> Option<Vec<V2>> {
+    if coords.len() % 2 != 0 {
+        p.err(
+            line,
+            "vertices",
+            format!(
+                "odd number of coordinates ({}): each vertex is X Y",
+                coords.len()
+            ),
+        );
+        return None;
+    }
+    let mut pts = Vec::new();
+    let mut ok = true;
+    for (k, xy) in coords.chunks(2).enumerate() {
+        let (fx, fy) = (format!("x{}", k + 1), format!("y{}", k + 1));
+        match p.point(line, &fx, &fy, xy[0], xy[1]) {
+            Some(v) => pts.push(v),
+            None => ok = false,
+        }
+    }
+    ok.then_some(pts)
+}
+
+fn rect(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !p.arity(line, st.kw, args, 4, 5, "box X Y W H [FLAGS]") {
+        return;
+    }
+    let at = p.point(line, "x", "y", args[0], args[1]);
+    let w = p.positive(line, "w", args[2]);
+    let h = p.positive(line, "h", args[3]);
+    let flags = p.flags_or(line, args.get(4), Flags::LOW);
+    if let (Some(at), Some(w), Some(h), Some(flags)) = (at, w, h, flags) {
+        d.objects.push(Object {
+            shape: Shape::Rect {
+                min: at,
+                max: at + V2::new(w, h),
+            },
+            flags,
+            line,
+        });
+    }
+}
+
+fn light(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !p.arity(line, st.kw, args, 2, 3, "light X Y [ORDER]") {
+        return;
+    }
+    let pos = p.point(line, "x", "y", args[0], args[1]);
+    let order = match args.get(2) {
+        Some(t) => light_order(p, line, t).map(|o| (o, true)),
+        None => Some((d.lights.len() as u32 + 1, false)),
+    };
+    if let (Some(pos), Some((order, explicit))) = (pos, order) {
+        d.lights.push((Light { pos, order, line }, explicit));
+    }
+}
+
+/// An explicit light ORDER: 1 to [`MAX_LIGHTS`].
+fn light_order(p: &mut Parser, line: usize, tok: &str) -> Option<u32> {
+    match p.uint(line, "order", tok) {
+        Some(0) => {
+            p.err(line, "order", "orders start at 1");
+            None
+        }
+        Some(o) if o > MAX_LIGHTS as u64 => {
+            p.err(line, "order", format!("at most {MAX_LIGHTS}"));
+            None
+        }
+        o => o.map(|o| o as u32),
+    }
+}
+
+fn robot(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if !p.single_arg(st, "robot track|absolute|relative") {
+        return;
+    }
+    match RobotKind::from_keyword(st.args[0]) {
+        Some(k) => d.kind = Some(k),
+        None => p.err(
+            st.line,
+            "kind",
+            format!(
+                "unknown robot kind `{}` (track, absolute or relative)",
+                st.args[0]
+            ),
+        ),
+    }
+}
+
+fn radius(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if p.single_arg(st, "radius R") {
+        d.radius = p.positive(st.line, "radius", st.args[0]);
+    }
+}
+
+fn start(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !(p.once(line, "start") && p.arity(line, st.kw, args, 2, 3, "start X Y [HEADING_DEG]")) {
+        return;
+    }
+    let pos = p.point(line, "x", "y", args[0], args[1]);
+    let heading = match args.get(2) {
+        Some(t) => p.num(line, "heading", t).map(Some),
+        None => Some(None),
+    };
+    if let (Some(pos), Some(h)) = (pos, heading) {
+        let pose = Pose {
+            x: pos.x,
+            y: pos.y,
+            heading_deg: h.unwrap_or(0.0),
+        };
+        d.start = Some((pose, h.is_some()));
+        if h.is_some() {
+            p.seen.insert("start-heading", line);
+        }
+    }
+}
+
+fn sensor(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    let usage = "sensor bump|range|light ANGLE_DEG [HALF_WIDTH_DEG] [off]";
+    if !p.arity(line, st.kw, args, 2, 4, usage) {
+        return;
+    }
+    let sk = SensorKind::from_keyword(args[0]);
+    if sk.is_none() {
+        p.err(
+            line,
+            "kind",
+            format!("unknown sensor kind `{}` (bump, range or light)", args[0]),
+        );
+    }
+    let angle = p.num(line, "angle", args[1]);
+    let (rest, enabled) = strip_on_off(&args[2..]);
+    let width = sensor_width(p, line, sk, rest);
+    if let (Some(kind), Some(angle), Some(width)) = (sk, angle, width) {
+        let spec = SensorSpec {
+            kind,
+            angle_deg: angle,
+            half_width_deg: width.unwrap_or(0.0),
+            enabled,
+            line,
+        };
+        d.sensors.push((spec, width.is_some()));
+    }
+}
+
+/// A trailing `on`/`off` word: the arguments before it and whether the sensor is on.
+fn strip_on_off<'a>(rest: &'a [&'a str]) -> (&'a [&'a str], bool) {
+    match rest.split_last() {
+        Some((&"off", before)) => (before, false),
+        Some((&"on", before)) => (before, true),
+        _ => (rest, true),
+    }
+}
+
+/// The optional HALF_WIDTH_DEG (bump sensors only): `Some(None)` when absent, `None`
+/// when wrong (reported).
+fn sensor_width(
+    p: &mut Parser,
+    line: usize,
+    sk: Option<SensorKind>,
+    rest: &[&str],
+) -> Option<Option<f64>> {
+    match rest {
+        [] => Some(None),
+        [w] if sk == Some(SensorKind::Bump) => match p.num(line, "half_width", w) {
+            Some(v) if v > 0.0 && v <= 180.0 => Some(Some(v)),
+            Some(v) => {
+                p.err(line, "half_width", format!("must be in (0, 180], got {v}"));
+                None
+            }
+            None => None,
+        },
+        [w] => {
+            p.err(
+                line,
+                "half_width",
+                format!("`{w}`: only bump sensors take a width (or the last word may be on/off)"),
+            );
+            None
+        }
+        _ => {
+            p.err(line, "sensor", "too many arguments");
+            None
+        }
+    }
+}
+
+fn range_max(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = p.constant(st, "range_max M", Parser::positive) {
+        d.constants.range_max = v;
+    }
+}
+
+fn light_k(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = p.constant(st, "light_k K", Parser::positive) {
+        d.constants.light_k = v;
+    }
+}
+
+fn light_clamp(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = p.constant(st, "light_clamp C", Parser::positive) {
+        d.constants.light_clamp = v;
+    }
+}
+
+fn light_radius(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = p.constant(st, "light_radius R", Parser::non_negative) {
+        d.constants.light_radius = v;
+    }
+}
+
+fn contact(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = p.constant(st, "contact D", Parser::non_negative) {
+        d.constants.contact = v;
+    }
+}
+
+fn noise(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    if !p.arity(line, st.kw, args, 2, 2, "noise range|light SIGMA") {
+        return;
+    }
+    let which = match args[0] {
+        "range" => "noise range",
+        "light" => "noise light",
+        other => {
+            let msg = format!("noise applies to `range` or `light`, not `{other}`");
+            p.err(line, "kind", msg);
+            return;
+        }
+    };
+    if p.once(line, which)
+        && let Some(v) = p.non_negative(line, "sigma", args[1])
+    {
+        if which == "noise range" {
+            d.constants.noise_range = v;
+        } else {
+            d.constants.noise_light = v;
+        }
+    }
+}
+
+fn diagonal(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if !p.single_arg(st, "diagonal unit|pixel") {
+        return;
+    }
+    match st.args[0] {
+        "unit" => d.constants.diagonal = Diagonal::Unit,
+        "pixel" => d.constants.diagonal = Diagonal::Pixel,
+        o => p.err(
+            st.line,
+            "diagonal",
+            format!("`{o}`: expected `unit` or `pixel`"),
+        ),
+    }
+}
+
+fn task(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if !p.single_arg(st, "task sequence|open") {
+        return;
+    }
+    match st.args[0] {
+        "sequence" => d.task = Some((Task::Sequence, st.line)),
+        "open" => d.task = Some((Task::Open, st.line)),
+        o => p.err(
+            st.line,
+            "task",
+            format!("`{o}`: expected `sequence` or `open`"),
+        ),
+    }
+}
+
+fn go_signal(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let (line, args) = (st.line, st.args);
+    let usage = "go_signal [TICK] [photo|nophoto]";
+    if !(p.once(line, "go_signal") && p.arity(line, st.kw, args, 0, 2, usage)) {
+        return;
+    }
+    let mut tick = None;
+    let mut photo = true;
+    let mut ok = true;
+    for (k, a) in args.iter().enumerate() {
+        match *a {
+            "photo" => photo = true,
+            "nophoto" => photo = false,
+            t if k == 0 => match p.uint(line, "tick", t) {
+                Some(v) => tick = Some(v),
+                None => ok = false,
+            },
+            t => {
+                let msg = format!("`{t}`: expected `photo` or `nophoto`");
+                p.err(line, "go_signal", msg);
+                ok = false;
+            }
+        }
+    }
+    if ok {
+        d.go_signal = Some(GoSignal { tick, photo, line });
+    }
+}
+
+fn max_ticks(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if !p.single_arg(st, "max_ticks N") {
+        return;
+    }
+    match p.uint(st.line, "max_ticks", st.args[0]) {
+        Some(0) => p.err(st.line, "max_ticks", "must be > 0"),
+        Some(v) => d.max_ticks = Some(v),
+        None => {}
+    }
+}
+
+/// The checks that need the whole file: the required keywords, light orders given by
+/// all or none, no heading for the absolute robot.
+fn require_whole_file(p: &mut Parser, d: &Draft) {
+    if d.size.is_none() && !p.seen.contains_key("size") {
         p.err(0, "size", "missing: every world needs `size W H`");
     }
-    if kind.is_none() && !p.seen.contains_key("robot") {
+    if d.kind.is_none() && !p.seen.contains_key("robot") {
         p.err(
             0,
             "robot",
             "missing: every world needs `robot track|absolute|relative`",
         );
     }
-    if start.is_none() && !p.seen.contains_key("start") {
+    if d.start.is_none() && !p.seen.contains_key("start") {
         p.err(
             0,
             "start",
             "missing: every world needs `start X Y [HEADING_DEG]`",
         );
     }
-    let explicit = lights.iter().filter(|(_, e)| *e).count();
-    if explicit != 0 && explicit != lights.len() {
-        let l = lights
+    let explicit = d.lights.iter().filter(|(_, e)| *e).count();
+    if explicit != 0 && explicit != d.lights.len() {
+        let l = d
+            .lights
             .iter()
             .find(|(_, e)| !*e)
             .map(|(l, _)| l.line)
@@ -713,29 +808,70 @@ fn parse_partial(text: &str, origin: &str) -> (Option<WorldDesc>, Vec<WorldError
             "either every light gives its ORDER or none does (then file order is used)",
         );
     }
-    if let (Some(RobotKind::Absolute), true) = (kind, p.seen.contains_key("start-heading")) {
-        let l = p.seen.get("start-heading").copied().unwrap_or(0);
+    if let (Some(RobotKind::Absolute), Some(&l)) = (d.kind, p.seen.get("start-heading")) {
         p.err(
             l,
             "heading",
             "the absolute robot has no heading (its sensor angles are relative to north); remove it",
         );
     }
-    let (Some(size), Some(kind), Some((start, _))) = (size, kind, start) else {
-        // missing or broken pieces were reported above
-        return (None, p.errors);
+}
+
+/// The description, when size, robot and start parsed (and `radius`, if given).
+fn finish(p: &Parser, d: Draft, origin: &str) -> Option<WorldDesc> {
+    let (Some(size), Some(kind), Some((start, _))) = (d.size, d.kind, d.start) else {
+        // missing or broken pieces were reported
+        return None;
     };
     // a broken `radius` line falls back to the default for the consistency checks
-    if radius.is_none() && p.seen.contains_key("radius") {
-        return (None, p.errors);
+    if d.radius.is_none() && p.seen.contains_key("radius") {
+        return None;
     }
-    // default bump strip width: the strips tile the periphery
+    let keyword_lines = p
+        .seen
+        .iter()
+        .filter(|(k, _)| **k != "start-heading")
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
+    let mut lights: Vec<Light> = d.lights.into_iter().map(|(l, _)| l).collect();
+    lights.sort_by_key(|l| (l.order, l.line));
+    Some(WorldDesc {
+        name: d.name.unwrap_or_else(|| default_name(origin)),
+        description: d.description,
+        origin: origin.to_string(),
+        size,
+        objects: d.objects,
+        lights,
+        robot: RobotSpec {
+            kind,
+            radius: d.radius.unwrap_or(5.0),
+            start,
+            sensors: with_bump_widths(d.sensors),
+        },
+        constants: d.constants,
+        task: d.task.map(|(t, _)| t).unwrap_or(Task::Sequence),
+        go_signal: d.go_signal,
+        max_ticks: d.max_ticks,
+        keyword_lines,
+    })
+}
+
+/// The name a world without `name` gets: its file stem.
+fn default_name(origin: &str) -> String {
+    std::path::Path::new(origin.trim_start_matches("builtin:"))
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| origin.to_string())
+}
+
+/// Default bump strip width where none was given: the strips tile the periphery.
+fn with_bump_widths(sensors: Vec<(SensorSpec, bool)>) -> Vec<SensorSpec> {
     let nb = sensors
         .iter()
         .filter(|(s, _)| s.kind == SensorKind::Bump)
         .count()
         .max(1);
-    let sensors = sensors
+    sensors
         .into_iter()
         .map(|(mut s, given)| {
             if s.kind == SensorKind::Bump && !given {
@@ -743,36 +879,7 @@ fn parse_partial(text: &str, origin: &str) -> (Option<WorldDesc>, Vec<WorldError
             }
             s
         })
-        .collect();
-    let task = task.map(|(t, _)| t).unwrap_or(Task::Sequence);
-    let keyword_lines = p
-        .seen
-        .iter()
-        .filter(|(k, _)| **k != "start-heading")
-        .map(|(k, v)| (k.to_string(), *v))
-        .collect();
-    let mut lights: Vec<Light> = lights.into_iter().map(|(l, _)| l).collect();
-    lights.sort_by_key(|l| (l.order, l.line));
-    let desc = WorldDesc {
-        name: name.unwrap_or(default_name),
-        description,
-        origin: origin.to_string(),
-        size,
-        objects,
-        lights,
-        robot: RobotSpec {
-            kind,
-            radius: radius.unwrap_or(5.0),
-            start,
-            sensors,
-        },
-        constants: c,
-        task,
-        go_signal,
-        max_ticks,
-        keyword_lines,
-    };
-    (Some(desc), p.errors)
+        .collect()
 }
 
 /// Canonicalise a description: the absolute robot's frame is north (heading 90°),
@@ -786,30 +893,72 @@ pub fn normalise(d: &mut WorldDesc) {
 
 /// Whole-world consistency checks (every problem reported).
 pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
-    let mut e: Vec<WorldError> = Vec::new();
-    let mut err = |line: usize, field: &str, msg: String| {
-        e.push(WorldError {
+    let mut e = Problems::default();
+    if !check_size(&mut e, d) {
+        return e.0;
+    }
+    check_constants(&mut e, d);
+    if !check_radius(&mut e, d) {
+        return e.0;
+    }
+    for o in &d.objects {
+        check_object(&mut e, d, o);
+    }
+    check_lights(&mut e, d);
+    check_sensors(&mut e, d);
+    check_start(&mut e, d);
+    e.0
+}
+
+/// The problems [`validate`] found, in the order found.
+#[derive(Default)]
+struct Problems(Vec<WorldError>);
+
+impl Problems {
+    fn err(&mut self, line: usize, field: &str, msg: String) {
+        self.0.push(WorldError {
             line,
             field: field.to_string(),
             message: msg,
         })
-    };
-    let line_of = |k: &str| d.keyword_lines.get(k).copied().unwrap_or(0);
-    let (w, h) = (d.size.x, d.size.y);
-    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
-        err(
-            line_of("size"),
-            "size",
-            format!("must be positive, got {w} × {h}"),
-        );
-        return e;
     }
-    let inside = |p: V2| p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h;
-    let kw = |o: &Object| match o.shape {
+}
+
+/// The line of a single-use keyword (0 if not from a file).
+fn line_of(d: &WorldDesc, k: &str) -> usize {
+    d.keyword_lines.get(k).copied().unwrap_or(0)
+}
+
+/// Whether `p` lies in the (closed) arena.
+fn inside(d: &WorldDesc, p: V2) -> bool {
+    p.x >= 0.0 && p.y >= 0.0 && p.x <= d.size.x && p.y <= d.size.y
+}
+
+/// The keyword an object is written with.
+fn keyword(o: &Object) -> &'static str {
+    match o.shape {
         Shape::Wall { .. } => "wall",
         Shape::Polygon(_) => "polygon",
         Shape::Rect { .. } => "box",
-    };
+    }
+}
+
+/// A positive, finite arena (false: nothing else can be checked).
+fn check_size(e: &mut Problems, d: &WorldDesc) -> bool {
+    let (w, h) = (d.size.x, d.size.y);
+    let ok = w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0;
+    if !ok {
+        e.err(
+            line_of(d, "size"),
+            "size",
+            format!("must be positive, got {w} × {h}"),
+        );
+    }
+    ok
+}
+
+/// Every constant finite and in its range.
+fn check_constants(e: &mut Problems, d: &WorldDesc) {
     let c = &d.constants;
     for (field, v, min_ok) in [
         ("range_max", c.range_max, c.range_max > 0.0),
@@ -821,99 +970,119 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
         ("noise light", c.noise_light, c.noise_light >= 0.0),
     ] {
         if !(v.is_finite() && min_ok) {
-            err(line_of(field), field, format!("invalid value {v}"));
+            e.err(line_of(d, field), field, format!("invalid value {v}"));
         }
     }
+}
+
+/// A positive robot radius (false: nothing else can be checked), larger than the
+/// contact distance, that fits in the arena.
+fn check_radius(e: &mut Problems, d: &WorldDesc) -> bool {
+    let (w, h) = (d.size.x, d.size.y);
     let r = d.robot.radius;
     if !(r.is_finite() && r > 0.0) {
-        err(line_of("radius"), "radius", format!("must be > 0, got {r}"));
-        return e;
+        e.err(
+            line_of(d, "radius"),
+            "radius",
+            format!("must be > 0, got {r}"),
+        );
+        return false;
     }
-    if c.contact >= r {
-        err(
-            line_of("contact"),
+    let contact = d.constants.contact;
+    if contact >= r {
+        e.err(
+            line_of(d, "contact"),
             "contact",
-            format!(
-                "must be smaller than the robot radius {r}, got {}",
-                c.contact
-            ),
+            format!("must be smaller than the robot radius {r}, got {contact}"),
         );
     }
     if 2.0 * r >= w.min(h) {
-        err(
-            line_of("radius"),
+        e.err(
+            line_of(d, "radius"),
             "radius",
             format!("robot (radius {r}) does not fit in a {w} × {h} arena"),
         );
     }
-    // objects
-    for o in &d.objects {
-        let k = kw(o);
-        if !(o.flags.bump || o.flags.range || o.flags.light) {
-            err(
-                o.line,
-                "flags",
-                format!("{k} has no flags: it would affect nothing"),
-            );
-        }
-        let pts: Vec<V2> = match &o.shape {
-            Shape::Wall { a, b } => {
-                if (*b - *a).len2() == 0.0 {
-                    err(o.line, "wall", "zero length".into());
-                }
-                vec![*a, *b]
-            }
-            Shape::Polygon(pts) => {
-                if pts.len() < 3 {
-                    err(
-                        o.line,
-                        "vertices",
-                        format!("a polygon needs at least 3 vertices, got {}", pts.len()),
-                    );
-                } else if let Some((i, j)) = polygon_self_intersection(pts) {
-                    err(
-                        o.line,
-                        "vertices",
-                        format!(
-                            "edges {} and {} cross: the polygon must be simple",
-                            i + 1,
-                            j + 1
-                        ),
-                    );
-                } else if polygon_area(pts).abs() < 1e-9 {
-                    err(o.line, "vertices", "the polygon has zero area".into());
-                }
-                pts.clone()
-            }
-            Shape::Rect { min, max } => {
-                if !(max.x > min.x && max.y > min.y) {
-                    err(o.line, "box", "width and height must be > 0".into());
-                }
-                vec![*min, *max]
-            }
-        };
-        if let Some(p) = pts.iter().find(|p| !p.is_finite() || !inside(**p)) {
-            err(
-                o.line,
-                k,
-                format!(
-                    "point ({}, {}) lies outside the arena [0, {w}] × [0, {h}]",
-                    p.x, p.y
-                ),
-            );
-        }
+    true
+}
+
+/// An object has flags, a proper shape, and lies in the arena.
+fn check_object(e: &mut Problems, d: &WorldDesc, o: &Object) {
+    let k = keyword(o);
+    if !(o.flags.bump || o.flags.range || o.flags.light) {
+        e.err(
+            o.line,
+            "flags",
+            format!("{k} has no flags: it would affect nothing"),
+        );
     }
-    // lights
+    let pts: Vec<V2> = match &o.shape {
+        Shape::Wall { a, b } => {
+            if (*b - *a).len2() == 0.0 {
+                e.err(o.line, "wall", "zero length".into());
+            }
+            vec![*a, *b]
+        }
+        Shape::Polygon(pts) => {
+            check_polygon(e, o.line, pts);
+            pts.clone()
+        }
+        Shape::Rect { min, max } => {
+            if !(max.x > min.x && max.y > min.y) {
+                e.err(o.line, "box", "width and height must be > 0".into());
+            }
+            vec![*min, *max]
+        }
+    };
+    if let Some(p) = pts.iter().find(|p| !p.is_finite() || !inside(d, **p)) {
+        let (w, h) = (d.size.x, d.size.y);
+        e.err(
+            o.line,
+            k,
+            format!(
+                "point ({}, {}) lies outside the arena [0, {w}] × [0, {h}]",
+                p.x, p.y
+            ),
+        );
+    }
+}
+
+/// A polygon is simple, with at least 3 vertices and an area.
+fn check_polygon(e: &mut Problems, line: usize, pts: &[V2]) {
+    if pts.len() < 3 {
+        e.err(
+            line,
+            "vertices",
+            format!("a polygon needs at least 3 vertices, got {}", pts.len()),
+        );
+    } else if let Some((i, j)) = polygon_self_intersection(pts) {
+        e.err(
+            line,
+            "vertices",
+            format!(
+                "edges {} and {} cross: the polygon must be simple",
+                i + 1,
+                j + 1
+            ),
+        );
+    } else if polygon_area(pts).abs() < 1e-9 {
+        e.err(line, "vertices", "the polygon has zero area".into());
+    }
+}
+
+/// The lights: not too many, one at least for a sequence, distinct orders, in the
+/// open, and (for a sequence) orders without gaps.
+fn check_lights(e: &mut Problems, d: &WorldDesc) {
     if d.lights.len() > MAX_LIGHTS {
-        err(
+        e.err(
             d.lights.get(MAX_LIGHTS).map(|l| l.line).unwrap_or(0),
             "light",
             format!("at most {MAX_LIGHTS} lights"),
         );
     }
     if d.task == Task::Sequence && d.lights.is_empty() {
-        err(
-            line_of("task"),
+        e.err(
+            line_of(d, "task"),
             "light",
             "a light-sequence world (`task sequence`, the default) needs at least one light; use `task open` for a world without a sequence".into(),
         );
@@ -921,7 +1090,7 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
     let mut by_order: HashMap<u32, usize> = HashMap::new();
     for l in &d.lights {
         if let Some(&first) = by_order.get(&l.order) {
-            err(
+            e.err(
                 l.line,
                 "order",
                 format!("duplicate light order {} (also on line {first})", l.order),
@@ -929,47 +1098,61 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
         } else {
             by_order.insert(l.order, l.line);
         }
-        if !l.pos.is_finite() || !inside(l.pos) {
-            err(
-                l.line,
-                "light",
-                format!("({}, {}) lies outside the arena", l.pos.x, l.pos.y),
-            );
-        }
-        if let Some(o) = d.inside_solid(l.pos) {
-            err(
-                l.line,
-                "light",
-                format!(
-                    "light {} lies inside the solid {} on line {}",
-                    l.order,
-                    kw(o),
-                    o.line
-                ),
-            );
-        }
+        check_light_place(e, d, l);
     }
     if d.task == Task::Sequence {
-        for (i, l) in d.lights.iter().enumerate() {
-            let want = i as u32 + 1;
-            if l.order != want && !by_order.contains_key(&want) {
-                err(
-                    l.line,
-                    "order",
-                    format!(
-                        "light orders must run 1, 2, …, {} without gaps: {want} is missing",
-                        d.lights.len()
-                    ),
-                );
-                break;
-            }
+        check_light_sequence(e, d, &by_order);
+    }
+}
+
+/// A light lies in the arena, not inside a solid object.
+fn check_light_place(e: &mut Problems, d: &WorldDesc, l: &Light) {
+    if !l.pos.is_finite() || !inside(d, l.pos) {
+        e.err(
+            l.line,
+            "light",
+            format!("({}, {}) lies outside the arena", l.pos.x, l.pos.y),
+        );
+    }
+    if let Some(o) = d.inside_solid(l.pos) {
+        e.err(
+            l.line,
+            "light",
+            format!(
+                "light {} lies inside the solid {} on line {}",
+                l.order,
+                keyword(o),
+                o.line
+            ),
+        );
+    }
+}
+
+/// The sequence's orders run 1, 2, … without gaps (the first gap reported).
+fn check_light_sequence(e: &mut Problems, d: &WorldDesc, by_order: &HashMap<u32, usize>) {
+    for (i, l) in d.lights.iter().enumerate() {
+        let want = i as u32 + 1;
+        if l.order != want && !by_order.contains_key(&want) {
+            e.err(
+                l.line,
+                "order",
+                format!(
+                    "light orders must run 1, 2, …, {} without gaps: {want} is missing",
+                    d.lights.len()
+                ),
+            );
+            break;
         }
     }
-    // sensors
+}
+
+/// The sensors: within the protocol's capacity per kind, finite angles, bump widths
+/// in (0, 180].
+fn check_sensors(e: &mut Problems, d: &WorldDesc) {
     for kind in [SensorKind::Bump, SensorKind::Range, SensorKind::Light] {
         let cap = kind.capacity();
         if let Some(s) = d.robot.sensors_of(kind).nth(cap) {
-            err(
+            e.err(
                 s.line,
                 "sensor",
                 format!(
@@ -982,62 +1165,67 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
     }
     for s in &d.robot.sensors {
         if !s.angle_deg.is_finite() {
-            err(s.line, "angle", "not finite".into());
+            e.err(s.line, "angle", "not finite".into());
         }
         if s.kind == SensorKind::Bump && !(s.half_width_deg > 0.0 && s.half_width_deg <= 180.0) {
-            err(
+            e.err(
                 s.line,
                 "half_width",
                 format!("must be in (0, 180], got {}", s.half_width_deg),
             );
         }
     }
-    // start pose
+}
+
+/// The start pose: finite, clear of the enclosure and of every bump object, not
+/// already touching the first light of a sequence.
+fn check_start(e: &mut Problems, d: &WorldDesc) {
     let st = d.robot.start;
     let sp = st.pos();
-    let start_line = line_of("start");
+    let start_line = line_of(d, "start");
     if !sp.is_finite() || !st.heading_deg.is_finite() {
-        err(start_line, "start", "not finite".into());
-    } else {
-        if sp.x < r || sp.y < r || sp.x > w - r || sp.y > h - r {
-            err(
+        e.err(start_line, "start", "not finite".into());
+        return;
+    }
+    let (w, h) = (d.size.x, d.size.y);
+    let r = d.robot.radius;
+    if sp.x < r || sp.y < r || sp.x > w - r || sp.y > h - r {
+        e.err(
+            start_line,
+            "start",
+            format!(
+                "the robot (radius {r}) at ({}, {}) overlaps the arena's enclosure",
+                sp.x, sp.y
+            ),
+        );
+    }
+    for o in d.objects.iter().filter(|o| o.flags.bump) {
+        let near = o.edges().iter().any(|s: &Seg| s.dist2(sp) < r * r);
+        if near || o.contains(sp) {
+            e.err(
                 start_line,
                 "start",
                 format!(
-                    "the robot (radius {r}) at ({}, {}) overlaps the arena's enclosure",
-                    sp.x, sp.y
-                ),
-            );
-        }
-        for o in d.objects.iter().filter(|o| o.flags.bump) {
-            let near = o.edges().iter().any(|s: &Seg| s.dist2(sp) < r * r);
-            if near || o.contains(sp) {
-                err(
-                    start_line,
-                    "start",
-                    format!(
-                        "the robot (radius {r}) at ({}, {}) overlaps the {} on line {}",
-                        sp.x,
-                        sp.y,
-                        kw(o),
-                        o.line
-                    ),
-                );
-            }
-        }
-        if d.task == Task::Sequence
-            && let Some(l) = d.lights.first()
-            && touches(sp, l.pos, d.touch_distance())
-        {
-            err(
-                start_line,
-                "start",
-                format!(
-                    "the robot already touches light {} (line {}) at the start",
-                    l.order, l.line
+                    "the robot (radius {r}) at ({}, {}) overlaps the {} on line {}",
+                    sp.x,
+                    sp.y,
+                    keyword(o),
+                    o.line
                 ),
             );
         }
     }
-    e
+    if d.task == Task::Sequence
+        && let Some(l) = d.lights.first()
+        && touches(sp, l.pos, d.touch_distance())
+    {
+        e.err(
+            start_line,
+            "start",
+            format!(
+                "the robot already touches light {} (line {}) at the start",
+                l.order, l.line
+            ),
+        );
+    }
 }

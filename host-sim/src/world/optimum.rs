@@ -18,7 +18,7 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 use std::hash::{BuildHasherDefault, Hasher};
 
-use super::geometry::V2;
+use super::geometry::{SegGrid, V2};
 use super::lights::touches;
 use super::robot::{Action, Diagonal, RobotKind, decode};
 use super::sim::try_move;
@@ -172,108 +172,151 @@ pub fn solve(world: &World, opts: &Options) -> Result<OptimalPath, NoPath> {
     if world.task != Task::Sequence || world.lights.is_empty() {
         return Err(NoPath::NoSequence);
     }
-    let n = world.lights.len();
-    let touch = world.touch_distance();
-    let step = max_step(world);
-    let q = if opts.quantum > 0.0 && opts.quantum.is_finite() {
-        opts.quantum
-    } else {
-        0.5
-    };
-    // remaining light-to-light gaps after leg i
-    let mut rest = vec![0.0f64; n + 1];
-    for i in (0..n.saturating_sub(1)).rev() {
-        let gap = ((world.lights[i + 1].pos - world.lights[i].pos).len() - 2.0 * touch).max(0.0);
-        rest[i] = rest[i + 1] + gap;
-    }
-    let h = |p: V2, leg: usize| -> f64 {
-        if leg >= n {
-            return 0.0;
-        }
-        (((world.lights[leg].pos - p).len() - touch).max(0.0) + rest[leg]) / step
-    };
-    let key = |p: V2, heading: u8, leg: u8| -> u64 {
-        // positions are inside the arena (≥ 0): truncation is floor
-        let cx = ((p.x / q).max(0.0) as u64).min((1 << 24) - 1);
-        let cy = ((p.y / q).max(0.0) as u64).min((1 << 24) - 1);
-        (cx << 40) | (cy << 16) | ((heading as u64) << 8) | leg as u64
-    };
-    let kind = world.robot.kind;
-    let diag = world.constants.diagonal;
-    let dirs = world.derived().heading_dirs;
-    let codes = kind.motor_codes();
-    let solid = &world.derived().solid;
-    let radius = world.robot.radius;
-
-    let start = world.robot.start.pos();
-    let mut nodes: Map = Map::default();
-    let mut open = BinaryHeap::new();
-    let k0 = key(start, 0, 0);
-    nodes.insert(
-        k0,
-        Node {
-            pos: start,
-            heading: 0,
-            leg: 0,
-            g: 0,
-            parent: NO_PARENT,
-            mv: 0,
-            closed: false,
-        },
-    );
-    open.push(Entry {
-        f: h(start, 0),
-        g: 0,
-        key: k0,
-    });
+    let mut s = Search::new(world, opts);
+    s.push_start();
     let mut expansions = 0usize;
     let mut max_leg = 0usize;
-    while let Some(Entry { g, key: k, .. }) = open.pop() {
-        let Some(node) = nodes.get(&k).copied() else {
+    while let Some(Entry { g, key: k, .. }) = s.open.pop() {
+        let Some(node) = s.nodes.get(&k).copied() else {
             continue;
         };
         if node.closed || node.g != g {
             continue; // stale entry
         }
-        if node.leg as usize >= n {
-            return Ok(reconstruct(&nodes, k, n, expansions));
+        if node.leg as usize >= s.n {
+            return Ok(reconstruct(&s.nodes, k, s.n, expansions));
         }
         max_leg = max_leg.max(node.leg as usize);
-        if let Some(nm) = nodes.get_mut(&k) {
+        if let Some(nm) = s.nodes.get_mut(&k) {
             nm.closed = true;
         }
         expansions += 1;
         if expansions > opts.max_expansions {
             return Err(NoPath::Budget(opts.max_expansions));
         }
+        s.expand(k, &node);
+    }
+    Err(NoPath::Unreachable { index: max_leg })
+}
+
+/// The search's state: what it needs of the world, and the states found so far.
+struct Search<'w> {
+    world: &'w World,
+    /// Lights in the sequence.
+    n: usize,
+    touch: f64,
+    /// The longest move.
+    step: f64,
+    /// Side of the merging cells.
+    q: f64,
+    /// Remaining light-to-light gaps after leg `i`.
+    rest: Vec<f64>,
+    kind: RobotKind,
+    diag: Diagonal,
+    dirs: [V2; 8],
+    codes: u8,
+    solid: &'w SegGrid,
+    radius: f64,
+    nodes: Map,
+    open: BinaryHeap<Entry>,
+}
+
+impl<'w> Search<'w> {
+    fn new(world: &'w World, opts: &Options) -> Self {
+        let n = world.lights.len();
+        let touch = world.touch_distance();
+        let q = if opts.quantum > 0.0 && opts.quantum.is_finite() {
+            opts.quantum
+        } else {
+            0.5
+        };
+        let mut rest = vec![0.0f64; n + 1];
+        for i in (0..n.saturating_sub(1)).rev() {
+            let gap =
+                ((world.lights[i + 1].pos - world.lights[i].pos).len() - 2.0 * touch).max(0.0);
+            rest[i] = rest[i + 1] + gap;
+        }
+        let derived = world.derived();
+        Search {
+            world,
+            n,
+            touch,
+            step: max_step(world),
+            q,
+            rest,
+            kind: world.robot.kind,
+            diag: world.constants.diagonal,
+            dirs: derived.heading_dirs,
+            codes: world.robot.kind.motor_codes(),
+            solid: &derived.solid,
+            radius: world.robot.radius,
+            nodes: Map::default(),
+            open: BinaryHeap::new(),
+        }
+    }
+
+    /// The admissible estimate of the ticks still to go from `p` on leg `leg`.
+    fn h(&self, p: V2, leg: usize) -> f64 {
+        if leg >= self.n {
+            return 0.0;
+        }
+        (((self.world.lights[leg].pos - p).len() - self.touch).max(0.0) + self.rest[leg])
+            / self.step
+    }
+
+    /// The merging cell of a state, packed.
+    fn key(&self, p: V2, heading: u8, leg: u8) -> u64 {
+        // positions are inside the arena (≥ 0): truncation is floor
+        let cx = ((p.x / self.q).max(0.0) as u64).min((1 << 24) - 1);
+        let cy = ((p.y / self.q).max(0.0) as u64).min((1 << 24) - 1);
+        (cx << 40) | (cy << 16) | ((heading as u64) << 8) | leg as u64
+    }
+
+    fn push_start(&mut self) {
+        let start = self.world.robot.start.pos();
+        let k0 = self.key(start, 0, 0);
+        self.nodes.insert(
+            k0,
+            Node {
+                pos: start,
+                heading: 0,
+                leg: 0,
+                g: 0,
+                parent: NO_PARENT,
+                mv: 0,
+                closed: false,
+            },
+        );
+        self.open.push(Entry {
+            f: self.h(start, 0),
+            g: 0,
+            key: k0,
+        });
+    }
+
+    /// Every full move from the closed state `node` (key `k`): record the better ones.
+    fn expand(&mut self, k: u64, node: &Node) {
         // nothing solid within reach of any move: every translation is free and ends
         // at exactly `pos + m`, as `try_move` would compute
-        let open_space = solid.nearest_within(node.pos, radius + step + 1e-6) == f64::INFINITY;
-        for code in 0..codes {
-            let (pos, heading) = match decode(kind, code, dirs[node.heading as usize & 7], diag) {
-                Action::Translate(m) if open_space => (node.pos + m, node.heading),
-                Action::Translate(m) => {
-                    let (p2, t) = try_move(world, node.pos, m);
-                    if t < 1.0 {
-                        continue;
-                    }
-                    (p2, node.heading)
-                }
-                Action::Turn(dk) => (node.pos, ((node.heading as i8 + dk).rem_euclid(8)) as u8),
+        let reach = self.radius + self.step + 1e-6;
+        let open_space = self.solid.nearest_within(node.pos, reach) == f64::INFINITY;
+        for code in 0..self.codes {
+            let Some((pos, heading)) = self.successor(node, code, open_space) else {
+                continue;
             };
             let mut leg = node.leg;
-            if let Some(l) = world.lights.get(leg as usize)
-                && touches(pos, l.pos, touch)
+            if let Some(l) = self.world.lights.get(leg as usize)
+                && touches(pos, l.pos, self.touch)
             {
                 leg += 1;
             }
             let g2 = node.g + 1;
-            let k2 = key(pos, heading, leg);
-            match nodes.get(&k2) {
+            let k2 = self.key(pos, heading, leg);
+            match self.nodes.get(&k2) {
                 Some(o) if o.closed || o.g <= g2 => continue,
                 _ => {}
             }
-            nodes.insert(
+            self.nodes.insert(
                 k2,
                 Node {
                     pos,
@@ -285,14 +328,31 @@ pub fn solve(world: &World, opts: &Options) -> Result<OptimalPath, NoPath> {
                     closed: false,
                 },
             );
-            open.push(Entry {
-                f: g2 as f64 + h(pos, leg as usize),
+            self.open.push(Entry {
+                f: g2 as f64 + self.h(pos, leg as usize),
                 g: g2,
                 key: k2,
             });
         }
     }
-    Err(NoPath::Unreachable { index: max_leg })
+
+    /// Where motor command `code` takes the robot from `node` (position, heading), if
+    /// the move is full (unblocked).
+    fn successor(&self, node: &Node, code: u8, open_space: bool) -> Option<(V2, u8)> {
+        let dir = self.dirs[node.heading as usize & 7];
+        match decode(self.kind, code, dir, self.diag) {
+            Action::Translate(m) if open_space => Some((node.pos + m, node.heading)),
+            Action::Translate(m) => {
+                let (p2, t) = try_move(self.world, node.pos, m);
+                if t < 1.0 {
+                    None
+                } else {
+                    Some((p2, node.heading))
+                }
+            }
+            Action::Turn(dk) => Some((node.pos, ((node.heading as i8 + dk).rem_euclid(8)) as u8)),
+        }
+    }
 }
 
 fn reconstruct(nodes: &Map, goal: u64, n: usize, expansions: usize) -> OptimalPath {
