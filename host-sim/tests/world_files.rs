@@ -298,6 +298,19 @@ fn each_broken_world_fails_with_a_message_naming_the_line() {
 }
 
 #[test]
+fn unknown_keyword_lists_every_directive_in_documented_order() {
+    // the list is built from the parser's directive table: it must stay the documented one
+    let errs = errors(&format!("{GOOD}teleport 3 4\n"));
+    assert_eq!(errs.len(), 1, "{errs:?}");
+    assert_eq!(
+        errs[0].to_string(),
+        "line 5: keyword: unknown keyword `teleport` (expected one of: name, description, \
+         size, wall, polygon, box, light, robot, radius, start, sensor, range_max, light_k, \
+         light_clamp, light_radius, contact, noise, diagonal, task, go_signal, max_ticks)"
+    );
+}
+
+#[test]
 fn missing_required_keywords_are_reported() {
     let errs = errors("# nothing here\n");
     let fields: Vec<&str> = errs.iter().map(|e| e.field.as_str()).collect();

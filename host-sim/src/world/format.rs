@@ -458,7 +458,7 @@ fn polygon(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
 
 /// A polygon's `X Y` pairs (every bad coordinate reported).
 fn vertices(p: &mut Parser, line: usize, coords: &[&str]) -> Option<Vec<V2>> {
-    if coords.len() % 2 != 0 {
+    if !coords.len().is_multiple_of(2) {
         p.err(
             line,
             "vertices",
