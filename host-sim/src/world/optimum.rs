@@ -200,6 +200,9 @@ pub fn solve(world: &World, opts: &Options) -> Result<OptimalPath, NoPath> {
 }
 
 /// The search's state: what it needs of the world, and the states found so far.
+///
+/// Its per-state methods are `#[inline(always)]`: at the dev profile's opt-level 1 they
+/// were not inlined and the crill-lights search took 3× as long (1.4 s against 0.5 s).
 struct Search<'w> {
     world: &'w World,
     /// Lights in the sequence.
@@ -256,6 +259,7 @@ impl<'w> Search<'w> {
     }
 
     /// The admissible estimate of the ticks still to go from `p` on leg `leg`.
+    #[inline(always)]
     fn h(&self, p: V2, leg: usize) -> f64 {
         if leg >= self.n {
             return 0.0;
@@ -265,6 +269,7 @@ impl<'w> Search<'w> {
     }
 
     /// The merging cell of a state, packed.
+    #[inline(always)]
     fn key(&self, p: V2, heading: u8, leg: u8) -> u64 {
         // positions are inside the arena (≥ 0): truncation is floor
         let cx = ((p.x / self.q).max(0.0) as u64).min((1 << 24) - 1);
@@ -295,6 +300,7 @@ impl<'w> Search<'w> {
     }
 
     /// Every full move from the closed state `node` (key `k`): record the better ones.
+    #[inline(always)]
     fn expand(&mut self, k: u64, node: &Node) {
         // nothing solid within reach of any move: every translation is free and ends
         // at exactly `pos + m`, as `try_move` would compute
@@ -338,6 +344,7 @@ impl<'w> Search<'w> {
 
     /// Where motor command `code` takes the robot from `node` (position, heading), if
     /// the move is full (unblocked).
+    #[inline(always)]
     fn successor(&self, node: &Node, code: u8, open_space: bool) -> Option<(V2, u8)> {
         let dir = self.dirs[node.heading as usize & 7];
         match decode(self.kind, code, dir, self.diag) {
