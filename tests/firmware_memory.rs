@@ -191,13 +191,8 @@ fn heap_line_parser_reads_the_runners_format() {
 }
 
 fn runner_heap(wait: WaitStrategy, ticks: u32) -> (u64, u64, u64, u64, u64) {
-    let log = std::env::temp_dir().join(format!(
-        "crill-heap-{}-{}-{}.log",
-        std::process::id(),
-        wait.name(),
-        ticks
-    ));
-    let _ = std::fs::remove_file(&log);
+    let dir = tempfile::tempdir().expect("tmp dir");
+    let log = dir.path().join(format!("heap-{}-{ticks}.log", wait.name()));
     let mut o = shm_options().with_wait(wait);
     o.stderr_to = Some(log.clone());
     o.extra_args.push("--count-allocs".into());
@@ -211,7 +206,6 @@ fn runner_heap(wait: WaitStrategy, ticks: u32) -> (u64, u64, u64, u64, u64) {
     // Dropping the transport waits for the runner to exit (it prints at exit).
     drop(t);
     let text = std::fs::read_to_string(&log).expect("runner stderr log");
-    let _ = std::fs::remove_file(&log);
     eprintln!("{wait}: {}", text.trim());
     heap_line(&text).unwrap_or_else(|| {
         panic!(

@@ -239,9 +239,8 @@ fn garbage_truncated_and_reordered_frames_over_shm_are_counted_and_never_crash_t
     let mut total_truncated = 0;
     let mut checked = 0;
     for seed in 0..6u64 {
-        let log =
-            std::env::temp_dir().join(format!("crill-faults-{}-{seed}.log", std::process::id()));
-        let _ = std::fs::remove_file(&log);
+        let dir = tempfile::tempdir().expect("tmp dir");
+        let log = dir.path().join(format!("faults-{seed}.log"));
         let mut o = shm_options();
         o.stderr_to = Some(log.clone());
         let cfg = FaultConfig {
@@ -272,7 +271,6 @@ fn garbage_truncated_and_reordered_frames_over_shm_are_counted_and_never_crash_t
         let cfg_link = t.inner().link_config().clone();
         drop(t);
         let text = std::fs::read_to_string(&log).unwrap_or_default();
-        let _ = std::fs::remove_file(&log);
         assert!(
             !text.contains("panicked") && !text.contains("overflow"),
             "seed {seed}: the firmware crashed: {text}"

@@ -40,7 +40,8 @@ fn stderr_of(child: &mut Child) -> String {
 
 #[test]
 fn ctrl_c_stops_host_sim_and_its_firmware_and_leaves_no_shm_resources() {
-    let out = std::env::temp_dir().join(format!("crill-ctrlc-{}", std::process::id()));
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let out = tmp.path().join("report");
     let mut host = Command::new(host_sim_bin())
         .args(["--firmware"])
         .arg(firmware_bin())
@@ -101,7 +102,6 @@ fn ctrl_c_stops_host_sim_and_its_firmware_and_leaves_no_shm_resources() {
         "host-sim died by a signal: {status}"
     );
     assert_firmwares_gone_and_clean(&seen);
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A host end with the firmware attached and a completed handshake.

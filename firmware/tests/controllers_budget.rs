@@ -1,5 +1,6 @@
 //! Every ch. 6/7 controller fits the 2,048-byte state budget (`size_of`, everything a
-//! board holds in RAM for it), and the footprint table agrees with the types.
+//! board holds in RAM for it) with its whole checkpoint, and the footprint table agrees
+//! with the controllers built.
 
 use firmware::controllers::{
     AnyController, BUDGET_BYTES, Controller, CrillMlp, CrillModal, CrillSlp, CrillSlpFb, CrillSrn,
@@ -7,27 +8,60 @@ use firmware::controllers::{
 };
 use protocol::{ControllerConfig, ControllerKind};
 
+/// Counts the checkpoint words `c` actually gives, reading them in 50-word chunks (a
+/// read past the end gives none).
+fn words_read(c: &impl Controller) -> u32 {
+    let mut buf = [0u32; 50];
+    let mut n = 0u32;
+    loop {
+        let got = c.read_words(n, &mut buf);
+        n += got as u32;
+        if got < buf.len() {
+            break;
+        }
+    }
+    assert_eq!(c.read_words(n, &mut buf), 0, "a read past the end gives words");
+    n
+}
+
 #[test]
-fn every_chapter_6_and_7_controller_fits_2048_bytes() {
-    let sizes = [
-        ("crill-mlp", size_of::<CrillMlp>()),
-        ("crill-srn", size_of::<CrillSrn>()),
-        ("crill-slp-fb", size_of::<CrillSlpFb>()),
-        ("crill-slp", size_of::<CrillSlp>()),
-        ("crill-modal", size_of::<CrillModal>()),
-        ("me", size_of::<Me>()),
-        ("merge-v1", size_of::<MergeV1>()),
-        ("merge-v2", size_of::<MergeV2>()),
-    ];
-    for (name, bytes) in sizes {
-        println!("{name}: {bytes} bytes");
+fn every_chapter_6_and_7_controller_holds_its_checkpoint_within_2048_bytes() {
+    fn check<C: Controller>(name: &str, c: &C) {
+        let bytes = size_of::<C>();
+        let words = words_read(c);
+        assert_eq!(words, c.state_words(), "{name}: words read vs state_words");
+        // Every checkpoint word is a word of RAM state, and that state fits the board.
+        assert!(
+            4 * words as usize <= bytes,
+            "{name}: {words} checkpoint words do not fit its {bytes} bytes"
+        );
         assert!(
             bytes <= BUDGET_BYTES,
             "{name} holds {bytes} bytes > {BUDGET_BYTES}"
         );
+        println!("{name}: {bytes} bytes, {words} checkpoint words");
     }
-    println!("meeden: {} bytes", size_of::<Meeden>());
-    println!("AnyController: {} bytes", size_of::<AnyController>());
+    let cfg = ControllerConfig::default();
+    check("crill-mlp", &CrillMlp::new(&cfg, 1).expect("builds"));
+    check("crill-srn", &CrillSrn::new(&cfg, 1).expect("builds"));
+    check("crill-slp-fb", &CrillSlpFb::new(&cfg, 1).expect("builds"));
+    check("crill-slp", &CrillSlp::new(&cfg, 1).expect("builds"));
+    check("crill-modal", &CrillModal::new(&cfg, 1).expect("builds"));
+    check("me", &Me::new(&cfg, 1).expect("builds"));
+    check("merge-v1", &MergeV1::new(&cfg, 1).expect("builds"));
+    check("merge-v2", &MergeV2::new(&cfg, 1).expect("builds"));
+    // Meeden's robot is not held to the budget, but its checkpoint is its state too.
+    let m = Meeden::new(&cfg, 1).expect("builds");
+    assert_eq!(words_read(&m), m.state_words(), "meeden: words read");
+    assert!(4 * m.state_words() as usize <= size_of::<Meeden>());
+    // The enum holds the largest kind plus a tag.
+    let largest = AnyController::FOOTPRINT
+        .iter()
+        .map(|f| f.state_bytes)
+        .max()
+        .expect("kinds offered");
+    assert!(AnyController::STATE_BYTES > largest);
+    assert!(AnyController::STATE_BYTES <= largest + 8);
 }
 
 #[test]
@@ -35,6 +69,8 @@ fn footprint_table_matches_the_types_and_budgets() {
     let cfg = ControllerConfig::default();
     for f in AnyController::FOOTPRINT {
         let c = AnyController::new(f.kind, &cfg, 7).expect("offered kind builds");
+        assert_eq!(c.kind(), f.kind, "built the kind asked for");
+        assert_eq!(words_read(&c), f.state_words, "{}: words read", f.kind);
         assert_eq!(c.state_bytes(), f.state_bytes, "{}", f.kind);
         assert_eq!(c.state_words(), f.state_words, "{}", f.kind);
         if CH67.contains(&f.kind) {

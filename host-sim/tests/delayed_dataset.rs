@@ -36,8 +36,8 @@ fn err_of(text: &str) -> (usize, String, String) {
 #[test]
 fn save_then_load_is_bit_exact() {
     let ds = sample();
-    let dir = std::env::temp_dir().join(format!("delayed-ds-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let dir = tmp.path();
     let p = dir.join("a.jsonl");
     ds.save(&p).unwrap();
     let back = Dataset::load(&p).unwrap();
@@ -56,7 +56,6 @@ fn save_then_load_is_bit_exact() {
     assert_eq!(back, ds);
     let w = World::builtin("delayed-shapes-a").unwrap();
     assert!(Dataset::load_for(&p, &w).is_ok());
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -157,8 +156,8 @@ fn recorder_records_hand_driven_runs_and_refuses_bad_frames() {
         Err(RecordError::Mismatch(_))
     ));
     assert_eq!(rec.open_frames(), 5);
-    let dir = std::env::temp_dir().join(format!("delayed-rec-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let dir = tmp.path();
     let p = dir.join("hand.jsonl");
     rec.save(&p).unwrap(); // saves the open sequence too
     assert_eq!(Dataset::load_for(&p, &world).unwrap().frames(), 5);
@@ -168,5 +167,4 @@ fn recorder_records_hand_driven_runs_and_refuses_bad_frames() {
     let ds = rec.finish();
     assert_eq!(ds.sequences.len(), 1, "empty sequences are dropped");
     assert_eq!(ds.sequences[0].label, "hand 1");
-    std::fs::remove_dir_all(&dir).ok();
 }

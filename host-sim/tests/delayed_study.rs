@@ -98,7 +98,8 @@ fn study2_has_null_gain_for_nets_without_one_and_writes_its_report() {
             .collect::<Vec<_>>(),
         vec![2, 5, 2, 5]
     );
-    let dir = std::env::temp_dir().join(format!("delayed-report-{}", std::process::id()));
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let dir = tmp.path();
     report::write_dir(&r, &s, &dir, 1.0).unwrap();
     for f in [
         "report.md",
@@ -114,7 +115,6 @@ fn study2_has_null_gain_for_nets_without_one_and_writes_its_report() {
     }
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.contains("beside ours") && md.contains("NARX"), "{md}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -1,18 +1,18 @@
 //! `host-sim experiment …` and `host-sim merge-results …` as the real binary: the
 //! JSON shape, the `--out` directory, the transport switch.
 
-use std::path::PathBuf;
 use std::process::Command;
 
 fn host_sim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_host-sim"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("exp-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp dir");
-    d
+/// A fresh temporary directory, removed when dropped.
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("exp-cli-{name}-"))
+        .tempdir()
+        .expect("tmp dir")
 }
 
 fn json_of(args: &[&str]) -> serde_json::Value {
@@ -121,7 +121,8 @@ fn an_unknown_transport_is_refused_naming_the_choices() {
 
 #[test]
 fn out_dir_has_report_csv_json_and_pictures_and_shards_merge_on_the_command_line() {
-    let d = tmp("out");
+    let dir = tmp("out");
+    let d = dir.path();
     let whole = d.join("whole.json");
     let out = host_sim()
         .args([
@@ -227,12 +228,12 @@ fn out_dir_has_report_csv_json_and_pictures_and_shards_merge_on_the_command_line
         .expect("runs");
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn experiment_meeden_reports_learning_curves() {
-    let d = tmp("meeden");
+    let dir = tmp("meeden");
+    let d = dir.path();
     let out = host_sim()
         .args([
             "experiment",
@@ -244,7 +245,7 @@ fn experiment_meeden_reports_learning_curves() {
             "--quiet",
             "--out",
         ])
-        .arg(&d)
+        .arg(d)
         .args(["--json", "-"])
         .output()
         .expect("runs");
@@ -264,5 +265,4 @@ fn experiment_meeden_reports_learning_curves() {
     assert_eq!(vs[0]["reward_curve"][0].as_array().map(Vec::len), Some(6));
     assert!(d.join("learning-curves.png").exists());
     assert!(d.join("report.md").exists());
-    let _ = std::fs::remove_dir_all(&d);
 }

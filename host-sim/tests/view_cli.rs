@@ -8,10 +8,6 @@ fn host_sim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_host-sim"))
 }
 
-fn temp(tag: &str) -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("crill-view-cli-{tag}-{}", std::process::id()))
-}
-
 #[test]
 fn unknown_controller_and_missing_world_exit_2_with_a_message() {
     for (args, needle) in [
@@ -49,7 +45,8 @@ fn unknown_controller_and_missing_world_exit_2_with_a_message() {
 
 #[test]
 fn screenshot_writes_a_png_of_the_requested_size() {
-    let path = temp("shot").join("viewer.png");
+    let dir = tempfile::tempdir().expect("tmp dir");
+    let path = dir.path().join("viewer.png");
     let out = host_sim()
         .args(["view", "--screenshot"])
         .arg(&path)
@@ -66,7 +63,6 @@ fn screenshot_writes_a_png_of_the_requested_size() {
     let w = u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
     let h = u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
     assert_eq!((w, h), (100 * 12, 30 * 24));
-    let _ = std::fs::remove_dir_all(path.parent().unwrap());
 }
 
 #[test]

@@ -11,14 +11,12 @@ use host_sim::view::app::{SPEEDS, manual_code};
 use host_sim::view::{Budget, Key, KeyResult, Mode, ViewApp, ViewOptions, WeightSource};
 use host_sim::world::{RobotKind, robot};
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "crill-view-{tag}-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A fresh temporary directory for the recorder, removed when dropped.
+fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("crill-view-{tag}-"))
+        .tempdir()
+        .expect("tmp dir")
 }
 
 fn app(controller: &str, world: Option<&str>, dir: PathBuf) -> ViewApp {
@@ -46,7 +44,7 @@ fn saved_path(a: &ViewApp) -> PathBuf {
 #[test]
 fn arrow_keys_drive_the_absolute_robot_and_r_records_a_dataset_that_reloads() {
     let dir = temp_dir("abs");
-    let mut a = app("crill-mlp", None, dir.clone());
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     let start = a.sim().pose();
     let expected_first = a.sim().clone().sense();
     let keys = [
@@ -99,13 +97,12 @@ fn arrow_keys_drive_the_absolute_robot_and_r_records_a_dataset_that_reloads() {
         "{}",
         seq.label
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn the_relative_robot_turns_and_reverses_and_a_second_recording_appends_a_sequence() {
     let dir = temp_dir("rel");
-    let mut a = app("manual", Some("delayed-mirror-left"), dir.clone());
+    let mut a = app("manual", Some("delayed-mirror-left"), dir.path().to_path_buf());
     assert_eq!(a.world().robot.kind, RobotKind::Relative);
     let h0 = a.sim().pose().heading_deg;
     a.handle_key(Key::Char('r'));
@@ -151,13 +148,12 @@ fn the_relative_robot_turns_and_reverses_and_a_second_recording_appends_a_sequen
     a.handle_key(Key::PageUp);
     assert_eq!(a.sim().tick(), t);
     assert!(a.message().contains("does not steer"), "{}", a.message());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn recording_while_the_controller_drives_keeps_its_motor_bits() {
     let dir = temp_dir("ctl");
-    let mut a = app("crill-mlp", None, dir.clone());
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     a.handle_key(Key::Char('r'));
     let mut executed = Vec::new();
     for _ in 0..50 {
@@ -174,13 +170,12 @@ fn recording_while_the_controller_drives_keeps_its_motor_bits() {
             .label
             .contains("driven by controller crill-mlp")
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn quitting_while_recording_saves_the_recording() {
     let dir = temp_dir("quit");
-    let mut a = app("crill-mlp", None, dir.clone());
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     a.handle_key(Key::Char('r'));
     a.handle_key(Key::Up);
     a.handle_key(Key::Up);
@@ -188,20 +183,21 @@ fn quitting_while_recording_saves_the_recording() {
     assert!(a.quit_requested());
     let ds = Dataset::load_for(saved_path(&a), a.world()).unwrap();
     assert_eq!(ds.frames(), 2);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn q_escape_and_ctrl_c_quit() {
     for k in [Key::Char('q'), Key::Esc, Key::CtrlC] {
-        let mut a = app("crill-mlp", None, temp_dir("q"));
+        let dir = temp_dir("q");
+        let mut a = app("crill-mlp", None, dir.path().to_path_buf());
         assert_eq!(a.handle_key(k), KeyResult::Quit, "{k:?}");
     }
 }
 
 #[test]
 fn space_pauses_dot_steps_plus_minus_change_speed() {
-    let mut a = app("crill-mlp", None, temp_dir("keys"));
+    let dir = temp_dir("keys");
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     assert!(a.paused());
     assert_eq!(a.advance(Budget::ticks(100)), 0, "paused: nothing runs");
     a.handle_key(Key::Char(' '));
@@ -230,7 +226,8 @@ fn space_pauses_dot_steps_plus_minus_change_speed() {
 
 #[test]
 fn ticks_due_spreads_the_speed_over_frames_without_drift() {
-    let mut a = app("crill-mlp", None, temp_dir("due"));
+    let dir = temp_dir("due");
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     a.handle_key(Key::Char(' '));
     assert_eq!(a.speed(), Some(200));
     let total: u32 = (0..300)
@@ -246,7 +243,8 @@ fn ticks_due_spreads_the_speed_over_frames_without_drift() {
 
 #[test]
 fn m_toggles_manual_and_the_controller_does_not_run_in_manual() {
-    let mut a = app("crill-mlp", None, temp_dir("m"));
+    let dir = temp_dir("m");
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     a.handle_key(Key::Char(' '));
     a.handle_key(Key::Char('m'));
     assert_eq!(a.mode(), Mode::Manual);
@@ -279,7 +277,8 @@ fn weight_bits(a: &ViewApp) -> Vec<u32> {
 #[test]
 fn the_run_does_not_depend_on_how_ticks_are_split_into_frames() {
     let run = |split: u32| {
-        let mut a = app("merge-v1", None, temp_dir("split"));
+        let dir = temp_dir("split");
+        let mut a = app("merge-v1", None, dir.path().to_path_buf());
         a.handle_key(Key::Char(' '));
         let mut left = 1200u32;
         let mut guard = 0;
@@ -299,7 +298,8 @@ fn the_run_does_not_depend_on_how_ticks_are_split_into_frames() {
 
 #[test]
 fn zero_replays_the_same_run_and_n_starts_another() {
-    let mut a = app("crill-mlp", None, temp_dir("reset"));
+    let dir = temp_dir("reset");
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     a.handle_key(Key::Char(' '));
     a.advance(Budget::ticks(300));
     let first = pose_bits(&a);
@@ -314,12 +314,13 @@ fn zero_replays_the_same_run_and_n_starts_another() {
 
 #[test]
 fn weights_read_over_the_link_equal_the_controllers_own() {
+    let dir = temp_dir("w");
     let mk = |source| {
         ViewApp::new(ViewOptions {
             controller: Some("merge-v2".into()),
             weights: source,
             weights_every: 1,
-            record_dir: temp_dir("w"),
+            record_dir: dir.path().to_path_buf(),
             ..ViewOptions::default()
         })
         .unwrap()
@@ -340,7 +341,8 @@ fn weights_read_over_the_link_equal_the_controllers_own() {
 
 #[test]
 fn the_track_robot_goes_forward_and_back() {
-    let mut a = app("meeden", None, temp_dir("track"));
+    let dir = temp_dir("track");
+    let mut a = app("meeden", None, dir.path().to_path_buf());
     assert_eq!(a.world().robot.kind, RobotKind::Track);
     let x0 = a.sim().pose();
     a.handle_key(Key::Up);
@@ -354,7 +356,8 @@ fn the_track_robot_goes_forward_and_back() {
 
 #[test]
 fn driving_by_hand_into_a_wall_is_judged_by_the_critic() {
-    let mut a = app("crill-mlp", None, temp_dir("critic"));
+    let dir = temp_dir("critic");
+    let mut a = app("crill-mlp", None, dir.path().to_path_buf());
     // the robot starts at (25, 25) with radius 6: south into the enclosure wall
     for _ in 0..30 {
         a.handle_key(Key::Down);
@@ -374,7 +377,7 @@ fn driving_by_hand_into_a_wall_is_judged_by_the_critic() {
 #[test]
 fn t_trains_the_delayed_net_on_the_recording_and_its_error_falls_in_the_chart() {
     let dir = temp_dir("train");
-    let mut a = app("manual", Some("delayed-mirror-left"), dir.clone());
+    let mut a = app("manual", Some("delayed-mirror-left"), dir.path().to_path_buf());
     // Nothing recorded yet: a message, no session.
     a.handle_key(Key::Char('t'));
     assert!(a.trainer().is_none());
@@ -388,7 +391,7 @@ fn t_trains_the_delayed_net_on_the_recording_and_its_error_falls_in_the_chart() 
         a.handle_key(Key::Right);
     }
     a.handle_key(Key::Char('r'));
-    let _ = saved_path(&a);
+    saved_path(&a);
     a.handle_key(Key::Char('t'));
     let t = a
         .trainer()
@@ -416,5 +419,4 @@ fn t_trains_the_delayed_net_on_the_recording_and_its_error_falls_in_the_chart() 
         "{}",
         a.message()
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

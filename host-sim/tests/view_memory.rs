@@ -8,10 +8,11 @@ use host_sim::view::{Budget, Key, ViewApp, ViewOptions, render_to_buffer};
 
 #[test]
 fn many_thousand_ticks_and_frames_keep_every_buffer_bounded() {
+    let dir = tempfile::tempdir().expect("tmp dir");
     let mut a = ViewApp::new(ViewOptions {
         controller: Some("merge-v1".into()),
         auto_next: true,
-        record_dir: std::env::temp_dir().join("crill-view-memory-unused"),
+        record_dir: dir.path().to_path_buf(),
         ..ViewOptions::default()
     })
     .unwrap();
@@ -50,12 +51,11 @@ fn many_thousand_ticks_and_frames_keep_every_buffer_bounded() {
 
 #[test]
 fn the_recorder_stops_and_saves_at_its_cap() {
-    let dir = std::env::temp_dir().join(format!("crill-view-cap-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = tempfile::tempdir().expect("tmp dir");
     let mut a = ViewApp::new(ViewOptions {
         controller: Some("crill-slp".into()),
         world: Some("crill-lights-trap".into()),
-        record_dir: dir.clone(),
+        record_dir: dir.path().to_path_buf(),
         auto_next: true,
         speed: 0,
         ..ViewOptions::default()
@@ -86,5 +86,4 @@ fn the_recorder_stops_and_saves_at_its_cap() {
     a.handle_key(Key::Char('r'));
     assert!(!a.recording(), "a full recorder does not start again");
     assert!(a.message().contains("recording full"), "{}", a.message());
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -6,23 +6,6 @@ fn host_sim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_host-sim"))
 }
 
-/// Remove test files, then the shared directory once it is empty (tests run in
-/// parallel, so only the last one to finish removes it).
-fn cleanup(files: &[&std::path::Path]) {
-    for f in files {
-        let _ = std::fs::remove_file(f);
-    }
-    if let Some(d) = files.first().and_then(|f| f.parent()) {
-        let _ = std::fs::remove_dir(d);
-    }
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("world-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("tmp dir");
-    d.join(name)
-}
-
 #[test]
 fn worlds_lists_every_builtin_with_a_description() {
     let out = host_sim().arg("worlds").output().expect("runs");
@@ -42,6 +25,7 @@ fn worlds_lists_every_builtin_with_a_description() {
 
 #[test]
 fn world_check_passes_builtins_and_fails_broken_files_naming_lines() {
+    let dir = tempfile::tempdir().expect("tmp dir");
     for name in host_sim::world::builtin_names() {
         let out = host_sim()
             .args(["world", "check", name])
@@ -53,7 +37,7 @@ fn world_check_passes_builtins_and_fails_broken_files_naming_lines() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    let bad = tmp("bad.world");
+    let bad = dir.path().join("bad.world");
     std::fs::write(
         &bad,
         "size 100 100\nrobot absolute\nstart 20 20\nlight 80 80\nbox 1 2 x 4\nwibble\n",
@@ -80,13 +64,13 @@ fn world_check_passes_builtins_and_fails_broken_files_naming_lines() {
         .output()
         .expect("runs");
     assert!(!out.status.success());
-    cleanup(&[&bad]);
 }
 
 #[test]
 fn render_writes_png_and_svg_of_crill_lights() {
-    let png = tmp("crill.png");
-    let svg = tmp("crill.svg");
+    let dir = tempfile::tempdir().expect("tmp dir");
+    let png = dir.path().join("crill.png");
+    let svg = dir.path().join("crill.svg");
     for p in [&png, &svg] {
         let out = host_sim()
             .args(["render", "--world", "crill-lights", "--out"])
@@ -107,7 +91,7 @@ fn render_writes_png_and_svg_of_crill_lights() {
             .starts_with("<svg")
     );
     // with a trace
-    let trace = tmp("t.csv");
+    let trace = dir.path().join("t.csv");
     std::fs::write(
         &trace,
         "tick,x,y,heading\n0,25,25,90\n1,26,25,90\n2,27,26,90\n",
@@ -117,7 +101,7 @@ fn render_writes_png_and_svg_of_crill_lights() {
         .args(["render", "--world", "crill-lights", "--trace"])
         .arg(&trace)
         .arg("--out")
-        .arg(tmp("t.svg"))
+        .arg(dir.path().join("t.svg"))
         .output()
         .expect("runs");
     assert!(
@@ -131,5 +115,4 @@ fn render_writes_png_and_svg_of_crill_lights() {
         .output()
         .expect("runs");
     assert!(!out.status.success());
-    cleanup(&[&png, &svg, &trace, &tmp("t.svg")]);
 }

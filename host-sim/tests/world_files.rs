@@ -340,14 +340,13 @@ fn syntax_and_consistency_problems_are_reported_together() {
 fn load_reports_missing_files_and_located_errors() {
     let e = World::load("/definitely/not/here.world").expect_err("missing file");
     assert!(e.to_string().contains("/definitely/not/here.world"));
-    let dir = std::env::temp_dir().join(format!("world-files-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let dir = tmp.path();
     let p = dir.join("bad.world");
     std::fs::write(&p, format!("{GOOD}wall 1 2 3\n")).expect("write");
     let e = World::load(&p).expect_err("broken");
     let msg = e.to_string();
     assert!(msg.contains(&format!("{}:5: wall:", p.display())), "{msg}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -364,8 +363,8 @@ fn resolve_takes_a_builtin_name_or_a_path() {
 
 #[test]
 fn check_report_fails_on_an_unreachable_light() {
-    let dir = std::env::temp_dir().join(format!("world-unreach-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let tmp = tempfile::tempdir().expect("tmp dir");
+    let dir = tmp.path();
     let p = dir.join("walled.world");
     // light 1 sealed inside four walls
     std::fs::write(
@@ -381,7 +380,6 @@ fn check_report_fails_on_an_unreachable_light() {
             .any(|l| l.contains(":4:") && l.contains("cannot be reached")),
         "{lines:?}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 proptest! {

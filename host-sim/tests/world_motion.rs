@@ -218,15 +218,27 @@ proptest! {
         let w = World::parse(&text, "crill").expect("valid");
         let mut sim = Sim::new(&w, 0);
         prop_assume!(sim.set_pose(Pose { x, y, heading_deg: 90.0 }).is_ok());
-        let mut bumps = 0;
+        let diag = if pixel { Diagonal::Pixel } else { Diagonal::Unit };
         for (code, reps) in moves {
             for _ in 0..reps {
+                let before = sim.pose().pos();
                 let o = sim.step(code);
-                if o.bumped { bumps += 1; }
-                assert_clear(&w, sim.pose().pos(), "after a step");
+                if o.done {
+                    break;
+                }
+                let after = sim.pose().pos();
+                assert_clear(&w, after, "after a step");
+                // The absolute robot's move is the code's vector: made in full, or cut
+                // short and reported as a bump.
+                let m = absolute_move(code, diag);
+                let moved = (after - before).len();
+                if o.bumped {
+                    prop_assert!(moved < m.len(), "bumped at {before:?} yet moved {moved} of {}", m.len());
+                } else {
+                    prop_assert_eq!(after, before + m, "not bumped at {:?}, yet not moved in full", before);
+                }
             }
         }
-        let _ = bumps;
     }
 
     /// The swept circle never passes through a thin wall, for any direction and speed.

@@ -3,29 +3,13 @@
 use host_sim::render::{RenderOptions, render_world, trace_of_moves};
 use host_sim::world::{Trace, World};
 
-/// Remove test files, then the shared directory once it is empty (tests run in
-/// parallel, so only the last one to finish removes it).
-fn cleanup(files: &[&std::path::Path]) {
-    for f in files {
-        let _ = std::fs::remove_file(f);
-    }
-    if let Some(d) = files.first().and_then(|f| f.parent()) {
-        let _ = std::fs::remove_dir(d);
-    }
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("world-render-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("tmp dir");
-    d.join(name)
-}
-
 #[test]
 fn renders_crill_lights_png_and_svg() {
+    let dir = tempfile::tempdir().expect("tmp dir");
     let w = World::builtin("crill-lights").expect("builtin");
     let c = render_world(&w, None, None, &RenderOptions::default());
-    let png = tmp("crill.png");
-    let svg = tmp("crill.svg");
+    let png = dir.path().join("crill.png");
+    let svg = dir.path().join("crill.svg");
     c.save(&png).expect("png");
     c.save(&svg).expect("svg");
     // decode the PNG and check its size and that the lit light's yellow is there
@@ -52,15 +36,15 @@ fn renders_crill_lights_png_and_svg() {
         "5 lights and the robot"
     );
     assert!(text.contains(">crill-lights"), "title");
-    cleanup(&[&png, &svg]);
 }
 
 #[test]
 fn renders_a_trace_and_the_robot_at_its_end() {
+    let dir = tempfile::tempdir().expect("tmp dir");
     let w = World::builtin("crill-lights").expect("builtin");
     let moves = w.optimal_path().expect("path").moves.clone();
     let tr = trace_of_moves(&w, &moves[..300]);
-    let path = tmp("trace.csv");
+    let path = dir.path().join("trace.csv");
     tr.save(&path).expect("write trace");
     let back = Trace::load(&path).expect("read trace");
     assert_eq!(back.points.len(), 301);
@@ -85,7 +69,6 @@ fn renders_a_trace_and_the_robot_at_its_end() {
         traced.contains("lights 2/5 out"),
         "title shows the replayed lights"
     );
-    cleanup(&[&path]);
 }
 
 #[test]
