@@ -54,13 +54,13 @@ fn every_chapter_6_and_7_controller_holds_its_checkpoint_within_2048_bytes() {
     let m = Meeden::new(&cfg, 1).expect("builds");
     assert_eq!(words_read(&m), m.state_words(), "meeden: words read");
     assert!(4 * m.state_words() as usize <= size_of::<Meeden>());
-    // The enum holds the largest kind plus a tag.
+    // The enum holds the largest kind plus a tag (or none: a niche may carry it).
     let largest = AnyController::FOOTPRINT
         .iter()
         .map(|f| f.state_bytes)
         .max()
         .expect("kinds offered");
-    assert!(AnyController::STATE_BYTES > largest);
+    assert!(AnyController::STATE_BYTES >= largest);
     assert!(AnyController::STATE_BYTES <= largest + 8);
 }
 
