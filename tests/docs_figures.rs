@@ -297,7 +297,7 @@ fn readme_status_figures_are_the_codes() {
 }
 
 #[test]
-fn controllers_table_is_the_footprint() {
+fn controllers_table_and_control_loop_size_are_the_footprint() {
     let doc = Doc::load("docs/CONTROLLERS.md");
     let rows = doc.rows(|c| {
         c.strip_prefix('`')
@@ -367,6 +367,13 @@ fn controllers_table_is_the_footprint() {
         "meeden state",
     );
     doc.quotes("is `MAX_FRAME` = ", "", MAX_FRAME as u64, "MAX_FRAME");
+    let image = Doc::load("firmware/image/README.md");
+    image.quotes(
+        "control loop (",
+        "the controller included",
+        size_of::<ControlLoop<AnyController>>() as u64,
+        "size_of ControlLoop<AnyController>",
+    );
 }
 
 /// Parameter count and state bytes of a net type.
@@ -396,9 +403,10 @@ fn firmware_readme_memory_figures_are_the_nets() {
         ("`Jordan<12, 4, 2>`", net::<12, 2, Jordan<12, 4, 2>>()),
     ];
     for (name, (params, bytes)) in nets {
-        // | net(s) | params | state bytes |; a row may name two nets ("A / B").
+        // | net(s) | params | state bytes |; a row may name two nets ("A / B"), and a
+        // net a note after its name ("(study 1)").
         let (n, cells) = doc
-            .rows(|c| c.split(" / ").next() == Some(name) || c.split(" / ").nth(1) == Some(name))
+            .rows(|c| c.split(" / ").any(|part| part.starts_with(name)))
             .into_iter()
             .next()
             .unwrap_or_else(|| panic!("{}: no table row for {name}", doc.name));
