@@ -80,12 +80,9 @@ impl Doc {
             .take_while(|c| c.is_ascii_digit() || *c == ',')
             .filter(char::is_ascii_digit)
             .collect();
-        let v = digits.parse().unwrap_or_else(|_| {
-            panic!(
-                "{}:{n}: no number after `{marker}` in `{l}`",
-                self.name
-            )
-        });
+        let v = digits
+            .parse()
+            .unwrap_or_else(|_| panic!("{}:{n}: no number after `{marker}` in `{l}`", self.name));
         (n, v)
     }
 
@@ -234,7 +231,12 @@ fn world_format_quotes_the_builtin_worlds_as_they_are() {
     }
     let crill = builtin("crill-lights");
     let optimum = u64::from(crill.optimal_ticks().expect("crill-lights has an optimum"));
-    doc.quotes("// Some(", "for crill-lights", optimum, "crill-lights optimum");
+    doc.quotes(
+        "// Some(",
+        "for crill-lights",
+        optimum,
+        "crill-lights optimum",
+    );
     doc.quotes("Its optimum, ", "", optimum, "crill-lights optimum");
     let trap = builtin("crill-lights-trap");
     doc.quotes(
@@ -268,12 +270,7 @@ fn world_format_quotes_the_builtin_worlds_as_they_are() {
 fn readme_status_figures_are_the_codes() {
     let doc = Doc::load("README.md");
     doc.quotes("`MAX_FRAME` = ", "", MAX_FRAME as u64, "MAX_FRAME");
-    doc.quotes(
-        "at most ",
-        "bytes",
-        MAX_COBS_FRAME as u64,
-        "MAX_COBS_FRAME",
-    );
+    doc.quotes("at most ", "bytes", MAX_COBS_FRAME as u64, "MAX_COBS_FRAME");
     doc.quotes(
         "reference optimum ",
         "",
@@ -313,7 +310,13 @@ fn controllers_table_and_control_loop_size_are_the_footprint() {
         // | kind | thesis | nets | state_bytes | state words | chunks | budget |
         let num = |i: usize| cell_number(&doc, n, &cells[i]);
         same(&doc, n, "state_bytes", num(3), Some(f.state_bytes as u64));
-        same(&doc, n, "state words", num(4), Some(u64::from(f.state_words)));
+        same(
+            &doc,
+            n,
+            "state words",
+            num(4),
+            Some(u64::from(f.state_words)),
+        );
         same(
             &doc,
             n,
@@ -378,10 +381,7 @@ fn controllers_table_and_control_loop_size_are_the_footprint() {
 
 /// Parameter count and state bytes of a net type.
 fn net<const I: usize, const O: usize, N: Net<I, O>>() -> (u64, u64) {
-    (
-        <N::Params as Params>::LEN as u64,
-        N::STATE_BYTES as u64,
-    )
+    (<N::Params as Params>::LEN as u64, N::STATE_BYTES as u64)
 }
 
 #[test]
@@ -410,15 +410,33 @@ fn firmware_readme_memory_figures_are_the_nets() {
             .into_iter()
             .next()
             .unwrap_or_else(|| panic!("{}: no table row for {name}", doc.name));
-        same(&doc, n, &format!("{name} params"), cell_number(&doc, n, &cells[1]), Some(params));
-        same(&doc, n, &format!("{name} state bytes"), cell_number(&doc, n, &cells[2]), Some(bytes));
+        same(
+            &doc,
+            n,
+            &format!("{name} params"),
+            cell_number(&doc, n, &cells[1]),
+            Some(params),
+        );
+        same(
+            &doc,
+            n,
+            &format!("{name} state bytes"),
+            cell_number(&doc, n, &cells[2]),
+            Some(bytes),
+        );
     }
     for (name, bytes) in [
         ("`Rng`", Rng::STATE_BYTES),
         ("`Crbp` (two rates)", Crbp::STATE_BYTES),
     ] {
         let (n, cells) = doc.row(name);
-        same(&doc, n, name, cell_number(&doc, n, &cells[2]), Some(bytes as u64));
+        same(
+            &doc,
+            n,
+            name,
+            cell_number(&doc, n, &cells[2]),
+            Some(bytes as u64),
+        );
     }
     let mlp = Mlp::<12, 4, 3>::STATE_BYTES as u64;
     let merge_v1 = 3 * mlp + GateSrn::<12, 4, 3>::STATE_BYTES as u64;
@@ -478,7 +496,12 @@ fn protocol_sizes_and_golden_hello_are_the_codes() {
     }
     assert_eq!(seen, Message::VARIANT_COUNT);
     doc.quotes("`MAX_FRAME = ", "", MAX_FRAME as u64, "MAX_FRAME");
-    doc.quotes("most 178 + 4 + 1 + 1 = **", "", MAX_COBS_FRAME as u64, "MAX_COBS_FRAME");
+    doc.quotes(
+        "most 178 + 4 + 1 + 1 = **",
+        "",
+        MAX_COBS_FRAME as u64,
+        "MAX_COBS_FRAME",
+    );
 
     // The golden Hello: the doc's label says "the default configuration except
     // critic.merge Priority"; its bytes must be the encoding of exactly that.
@@ -505,7 +528,12 @@ fn protocol_sizes_and_golden_hello_are_the_codes() {
         },
         ..defaults
     };
-    let hello = Message::Hello(Hello::new(0x0123_4567_89AB, ControllerKind::MergeV1, cfg, 42));
+    let hello = Message::Hello(Hello::new(
+        0x0123_4567_89AB,
+        ControllerKind::MergeV1,
+        cfg,
+        42,
+    ));
     let mut buf = [0u8; MAX_FRAME];
     let len = protocol::encode(&hello, &mut buf).expect("encodes");
     // The hex dump: the fenced block after the label; each line's bytes come first,
@@ -534,7 +562,13 @@ fn protocol_sizes_and_golden_hello_are_the_codes() {
         doc.name
     );
     let (n, quoted) = doc.number_after("`Selector`) (", "");
-    same(&doc, n, "golden Hello length", Some(quoted), Some(len as u64));
+    same(
+        &doc,
+        n,
+        "golden Hello length",
+        Some(quoted),
+        Some(len as u64),
+    );
 }
 
 /// The module path of every source file of a crate's `src/` (`a/b.rs` → `a::b`,

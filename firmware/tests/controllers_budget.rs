@@ -20,7 +20,11 @@ fn words_read(c: &impl Controller) -> u32 {
             break;
         }
     }
-    assert_eq!(c.read_words(n, &mut buf), 0, "a read past the end gives words");
+    assert_eq!(
+        c.read_words(n, &mut buf),
+        0,
+        "a read past the end gives words"
+    );
     n
 }
 

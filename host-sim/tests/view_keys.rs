@@ -102,7 +102,11 @@ fn arrow_keys_drive_the_absolute_robot_and_r_records_a_dataset_that_reloads() {
 #[test]
 fn the_relative_robot_turns_and_reverses_and_a_second_recording_appends_a_sequence() {
     let dir = temp_dir("rel");
-    let mut a = app("manual", Some("delayed-mirror-left"), dir.path().to_path_buf());
+    let mut a = app(
+        "manual",
+        Some("delayed-mirror-left"),
+        dir.path().to_path_buf(),
+    );
     assert_eq!(a.world().robot.kind, RobotKind::Relative);
     let h0 = a.sim().pose().heading_deg;
     a.handle_key(Key::Char('r'));
@@ -377,7 +381,11 @@ fn driving_by_hand_into_a_wall_is_judged_by_the_critic() {
 #[test]
 fn t_trains_the_delayed_net_on_the_recording_and_its_error_falls_in_the_chart() {
     let dir = temp_dir("train");
-    let mut a = app("manual", Some("delayed-mirror-left"), dir.path().to_path_buf());
+    let mut a = app(
+        "manual",
+        Some("delayed-mirror-left"),
+        dir.path().to_path_buf(),
+    );
     // Nothing recorded yet: a message, no session.
     a.handle_key(Key::Char('t'));
     assert!(a.trainer().is_none());
