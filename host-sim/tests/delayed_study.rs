@@ -100,7 +100,7 @@ fn study2_has_null_gain_for_nets_without_one_and_writes_its_report() {
     );
     let tmp = tempfile::tempdir().expect("tmp dir");
     let dir = tmp.path();
-    report::write_dir(&r, &s, &dir, 1.0).unwrap();
+    report::write_dir(&r, &s, dir, 1.0).unwrap();
     for f in [
         "report.md",
         "report.json",
