@@ -5,7 +5,8 @@
 
 pub mod control_loop;
 pub mod controllers;
-pub mod critic;
+/// The critic is a part of every controller ([`controllers::critic`]); this path is kept.
+pub use controllers::critic;
 pub mod learning;
 pub mod link;
 pub mod math;

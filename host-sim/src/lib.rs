@@ -10,6 +10,8 @@ pub mod footprint;
 pub mod link;
 pub mod render;
 pub mod report;
+pub mod runner;
+pub mod study;
 pub mod validate;
 pub mod view;
 pub mod world;

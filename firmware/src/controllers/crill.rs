@@ -29,7 +29,7 @@ use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
     WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec,
 };
-use crate::critic::{Critic, Reinforcement, SensorType, Signal};
+use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
 use crate::nets::{Mlp, Slp, SlpFeedback, Srn};
 use crate::rng::Rng;

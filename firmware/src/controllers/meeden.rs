@@ -21,7 +21,7 @@ use crate::controllers::{
     ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step, WeightBlock, crbp_parts,
     fingerprint, hvec, reinforcement_vec,
 };
-use crate::critic::{Critic, Reinforcement, Signal};
+use super::critic::{Critic, Reinforcement, Signal};
 use crate::learning::crbp;
 use crate::nets::{Mlp, Net};
 use crate::rng::Rng;

@@ -30,7 +30,7 @@ use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
     WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec, weighted_delta,
 };
-use crate::critic::{Critic, Reinforcement, SensorType, Signal};
+use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
 use crate::math;
 use crate::nets::{GateMlp, GateSrn, Mlp};

@@ -27,6 +27,7 @@
 
 pub mod any;
 pub mod crill;
+pub mod critic;
 pub mod delayed;
 pub mod inputs;
 pub mod meeden;
@@ -47,7 +48,7 @@ pub use state::StateError;
 
 use protocol::{ControllerConfig, ControllerKind, FaultCode, ModuleTraining, Telemetry};
 
-use crate::critic::{Critic, CriticConfigError, Signal};
+use critic::{Critic, CriticConfigError, Signal};
 use crate::learning::crbp;
 
 /// State budget of every ch. 6/7 controller (all Crill variants, ME, MERGe v1/v2):
@@ -409,7 +410,7 @@ pub(crate) fn hvec<T: Copy, const N: usize>(xs: &[T]) -> heapless::Vec<T, N> {
 
 /// Telemetry's reinforcement vector `[touch, range, light]` as −1/0/+1.
 pub(crate) fn reinforcement_vec(
-    r: &crate::critic::Reinforcement,
+    r: &critic::Reinforcement,
 ) -> heapless::Vec<i8, { protocol::MAX_CRITICS }> {
     let a = r.as_array();
     hvec(&[a[0].as_i8(), a[1].as_i8(), a[2].as_i8()])

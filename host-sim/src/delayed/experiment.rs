@@ -1,17 +1,16 @@
 //! What studies 1 and 2 share: the nets, the settings, one job (teach → train → test),
-//! the parallel runner with its progress bar, the aggregation into points and the JSON.
+//! the aggregation into points and the JSON. The jobs run on the experiments' runner
+//! ([`crate::runner`]).
 //!
 //! # Jobs and seeds
 //! A job trains one net (one net kind, gain, training delay and seed index) and runs all
 //! of its closed-loop tests. Its initial weights come from the seed
-//! `experiments::run_seed(--seed, "<experiment>/<net>/<gain>/<delay>", seed index)`,
+//! `runner::run_seed(--seed, "<experiment>/<net>/<gain>/<delay>", seed index)`,
 //! so a job's result depends on nothing else (not on `--jobs`, not on the other points
-//! selected). Jobs run on `--jobs` threads taking jobs from a shared counter; results
-//! are stored by job index, so the report is identical whatever the interleaving.
+//! selected). Jobs run with [`crate::runner::par_map`] on `--jobs` threads; results come
+//! back in job order, so the report is identical whatever the interleaving.
 
-use std::io::{IsTerminal, Write};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::io::Write;
 
 use firmware::controllers::ConfigError;
 use firmware::controllers::delayed::{Delayed, DelayedKind, NetConfig};
@@ -21,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::link::TransportKind;
 use crate::report::stats;
+use crate::runner::{PoolError, Progress};
 
 use super::closed_loop::{
     Board, DirectBoard, LinkBoard, TestError, TestOutcome, TestSpec, run_test,
@@ -189,6 +189,12 @@ impl std::fmt::Display for DelayedError {
 
 impl std::error::Error for DelayedError {}
 
+impl From<PoolError> for DelayedError {
+    fn from(e: PoolError) -> Self {
+        DelayedError::Io(e.to_string())
+    }
+}
+
 impl From<TeacherError> for DelayedError {
     fn from(e: TeacherError) -> Self {
         DelayedError::Teacher(e)
@@ -333,82 +339,13 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     })
 }
 
-/// Runs `f` on every item on `jobs` threads with a progress bar (shown only when
-/// stderr is a terminal and `progress` is on); results in item order. Stops at the
-/// first error (in item order).
-///
-/// # Errors
-/// The first item's error.
-pub fn par_map<T: Sync, R: Send>(
-    items: &[T],
-    jobs: usize,
-    progress: bool,
-    prefix: &str,
-    f: impl Fn(&T) -> Result<R, DelayedError> + Sync,
-) -> Result<Vec<R>, DelayedError> {
-    let bar = progress_bar(progress, items.len() as u64, prefix);
-    let next = AtomicUsize::new(0);
-    let abort = AtomicBool::new(false);
-    let slots: Mutex<Vec<Option<Result<R, DelayedError>>>> =
-        Mutex::new((0..items.len()).map(|_| None).collect());
-    let threads = jobs.clamp(1, items.len().max(1));
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| {
-                loop {
-                    if abort.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(item) = items.get(i) else { break };
-                    let r = f(item);
-                    if r.is_err() {
-                        abort.store(true, Ordering::Relaxed);
-                    }
-                    if let Ok(mut g) = slots.lock()
-                        && let Some(s) = g.get_mut(i)
-                    {
-                        *s = Some(r);
-                    }
-                    bar.inc(1);
-                }
-            });
-        }
-    });
-    bar.finish_and_clear();
-    let slots = slots
-        .into_inner()
-        .map_err(|_| DelayedError::Io("a worker thread panicked".into()))?;
-    let mut out = Vec::with_capacity(items.len());
-    for s in slots {
-        match s {
-            Some(Ok(r)) => out.push(r),
-            Some(Err(e)) => return Err(e),
-            None => {
-                return Err(DelayedError::Io(
-                    "a job was not run (a worker stopped)".into(),
-                ));
-            }
-        }
+/// The progress bar of a study's jobs ([`crate::runner::par_map`]).
+pub fn progress(s: &Settings, study: &'static str) -> Progress<'static> {
+    Progress {
+        enabled: s.progress,
+        prefix: study,
+        unit: "nets trained and tested",
     }
-    Ok(out)
-}
-
-fn progress_bar(enabled: bool, len: u64, prefix: &str) -> indicatif::ProgressBar {
-    if !enabled || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{prefix} [{bar:40}] {pos}/{len} nets trained and tested, {elapsed} elapsed, eta {eta}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_prefix(prefix.to_string());
-    bar
 }
 
 /// One-sided binomial p-value `P(X ≥ correct)` for `X ~ Binomial(tests, ½)`: the chance
@@ -420,8 +357,7 @@ pub fn binomial_p(correct: u32, tests: u32) -> f64 {
     if correct > tests {
         return 0.0;
     }
-    // P(X ≥ k) = I_{1/2}(k, n − k + 1)
-    stats::inc_beta(0.5, f64::from(correct), f64::from(tests - correct + 1)).unwrap_or(1.0)
+    stats::binomial_at_least(correct, tests, 0.5).unwrap_or(1.0)
 }
 
 /// Significance level of "above chance".
@@ -813,7 +749,7 @@ pub fn job_seed(master: u64, experiment: &str, spec: &NetSpec, delay: u32, index
     let g = spec
         .gain
         .map_or_else(|| "-".to_string(), |g| format!("{g}"));
-    crate::experiments::run_seed(
+    crate::runner::run_seed(
         master,
         &format!("{experiment}/{}/{g}/{delay}", spec.net),
         index,
@@ -880,7 +816,7 @@ impl Settings {
     pub fn study1() -> Settings {
         Settings {
             seed: 1,
-            jobs: crate::experiments::default_jobs(),
+            jobs: crate::runner::default_jobs(),
             progress: true,
             seeds: 3,
             nets: GAINS

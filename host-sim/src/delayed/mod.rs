@@ -5,7 +5,6 @@
 //! decision.
 
 pub mod chart;
-pub mod cli;
 pub mod closed_loop;
 pub mod dataset;
 pub mod experiment;

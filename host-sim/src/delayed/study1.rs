@@ -12,7 +12,7 @@
 use super::closed_loop::TestSpec;
 use super::experiment::{
     BoardPath, DelayedError, JobInput, JobOutput, NetName, NetSpec, PointAcc, Settings,
-    StudyReport, depths, job_seed, par_map, run_job,
+    StudyReport, depths, job_seed, progress, run_job,
 };
 use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
@@ -121,7 +121,7 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
             }
         }
     }
-    let outs = par_map(&jobs, s.jobs, s.progress, NAME, |&(si, di, k)| {
+    let outs = crate::runner::par_map(&jobs, s.jobs, progress(s, NAME), |&(si, di, k)| {
         let spec = &s.nets[si];
         let input = JobInput {
             tasks: &tasks,

@@ -10,7 +10,7 @@
 use super::closed_loop::TestSpec;
 use super::experiment::{
     BoardPath, DelayedError, JobInput, JobOutput, NetName, NetSpec, PointAcc, Settings,
-    StudyReport, job_seed, par_map, run_job,
+    StudyReport, job_seed, progress, run_job,
 };
 use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
@@ -119,7 +119,7 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
             jobs.push((si, k));
         }
     }
-    let outs = par_map(&jobs, s.jobs, s.progress, NAME, |&(si, k)| {
+    let outs = crate::runner::par_map(&jobs, s.jobs, progress(s, NAME), |&(si, k)| {
         let spec = &s.nets[si];
         let input = JobInput {
             tasks: &tasks,

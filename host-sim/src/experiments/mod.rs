@@ -23,81 +23,17 @@ pub mod crill;
 pub mod meeden;
 pub mod merge;
 
-use std::io::IsTerminal;
-use std::path::PathBuf;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::path::Path;
 
 use protocol::{ControllerConfig, ControllerKind};
 
 use crate::link::{self, DriverError, Goal, RunOptions, RunResult, RunSpec, TransportKind};
 use crate::report::{Report, RunRecord, ShardInfo, VariantReport};
+use crate::runner::{Progress, par_map, shard_runs};
+pub use crate::runner::{Shard, default_jobs, run_seed, sim_seed};
 use crate::world::World;
 
-/// One arm of an experiment.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Variant {
-    /// Name in reports and `--variants` (`crill-mlp`, `merge-v1`, …).
-    pub name: &'static str,
-    /// The controller.
-    pub kind: ControllerKind,
-    /// Its configuration.
-    pub config: ControllerConfig,
-    /// One line for the report.
-    pub summary: &'static str,
-}
-
-/// A row of the thesis' table for one of our variants.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ThesisRow {
-    /// Our variant's name.
-    pub variant: &'static str,
-    /// The thesis' label of the row.
-    pub label: &'static str,
-    /// Runs completed, percent.
-    pub completed_pct: Option<f64>,
-    /// Mean ticks of successful runs.
-    pub mean: Option<f64>,
-    /// Standard deviation.
-    pub sd: Option<f64>,
-}
-
-/// An experiment definition.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Experiment {
-    /// `crill`, `merge`, `meeden`.
-    pub name: &'static str,
-    /// Title for reports.
-    pub title: &'static str,
-    /// Built-in world used unless `--world` says otherwise.
-    pub default_world: &'static str,
-    /// All variants, in report order.
-    pub variants: Vec<Variant>,
-    /// When a run succeeds.
-    pub goal: Goal,
-    /// Stop a run at success (false: run to the tick limit, for learning curves).
-    pub stop_on_success: bool,
-    /// Ticks per learning-curve bucket.
-    pub curve_bucket: u32,
-    /// Tick limit when neither `--tick-limit` nor the world's `max_ticks` gives one.
-    pub default_tick_limit: Option<u32>,
-    /// The thesis table compared with (`"Table 2"`), if any.
-    pub thesis_table: Option<&'static str>,
-    /// Its rows.
-    pub thesis: Vec<ThesisRow>,
-}
-
-impl Experiment {
-    /// The variant called `name`.
-    pub fn variant(&self, name: &str) -> Option<&Variant> {
-        self.variants.iter().find(|v| v.name == name)
-    }
-
-    /// The thesis row of variant `name`.
-    pub fn thesis_row(&self, name: &str) -> Option<&ThesisRow> {
-        self.thesis.iter().find(|r| r.variant == name)
-    }
-}
+pub use crate::study::{Experiment, ThesisRow, Variant};
 
 /// The experiments by name.
 pub const NAMES: [&str; 3] = ["crill", "merge", "meeden"];
@@ -109,45 +45,6 @@ pub fn experiment(name: &str) -> Option<Experiment> {
         "merge" => Some(merge::experiment()),
         "meeden" => Some(meeden::experiment()),
         _ => None,
-    }
-}
-
-/// `--shard i/n`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Shard {
-    /// `i`, `0..count`.
-    pub index: u32,
-    /// `n ≥ 1`.
-    pub count: u32,
-}
-
-impl Shard {
-    /// The whole experiment (`0/1`).
-    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
-
-    /// Whether global run `g` belongs to this shard.
-    pub fn takes(&self, g: u64) -> bool {
-        g % u64::from(self.count.max(1)) == u64::from(self.index)
-    }
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("--shard {s}: expected i/n with 0 <= i < n, e.g. 0/4");
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let index: u32 = i.trim().parse().map_err(|_| bad())?;
-        let count: u32 = n.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index >= count {
-            return Err(bad());
-        }
-        Ok(Shard { index, count })
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
     }
 }
 
@@ -196,11 +93,6 @@ impl Default for Settings {
     }
 }
 
-/// All cores.
-pub fn default_jobs() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// Why an experiment could not run.
 #[derive(Debug)]
 pub enum ExperimentError {
@@ -237,31 +129,10 @@ impl std::fmt::Display for ExperimentError {
 
 impl std::error::Error for ExperimentError {}
 
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-fn fnv1a64(s: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in s.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
+impl From<crate::runner::PoolError> for ExperimentError {
+    fn from(e: crate::runner::PoolError) -> Self {
+        ExperimentError::Io(e.to_string())
     }
-    h
-}
-
-/// The seed of run `index` of `variant` under master seed `seed` (the controller's
-/// seed and the run id).
-pub fn run_seed(seed: u64, variant: &str, index: u32) -> u64 {
-    splitmix(splitmix(seed ^ fnv1a64(variant)).wrapping_add(u64::from(index)))
-}
-
-/// The simulator's seed of a run (sensor noise), derived from its run seed.
-pub fn sim_seed(run_seed: u64) -> u64 {
-    splitmix(run_seed ^ 0x5EED_0F51_u64)
 }
 
 /// The world of an experiment with its `max_ticks` lifted (the tick limit governs),
@@ -425,6 +296,34 @@ pub fn module_count(kind: ControllerKind) -> usize {
     }
 }
 
+/// Runs run `r` of `variant` on a fresh transport and summarises it for the report;
+/// a failure names the variant and the run.
+fn run_record(
+    exp: &Experiment,
+    world: &World,
+    variant: &Variant,
+    s: &Settings,
+    opts: &RunOptions,
+    r: u32,
+) -> Result<RunRecord, ExperimentError> {
+    let spec = run_spec(world, variant, s.seed, r);
+    let res = run_one(&s.transport, &spec, opts).map_err(|e| match e {
+        ExperimentError::Run { error, .. } => ExperimentError::Run {
+            variant: variant.name.to_string(),
+            run: r,
+            error,
+        },
+        e => e,
+    })?;
+    Ok(record_of(
+        r,
+        spec.controller_seed,
+        &res,
+        exp.curve_bucket,
+        module_count(variant.kind),
+    ))
+}
+
 /// Runs the experiment (this process's shard of it) and returns its report.
 ///
 /// # Errors
@@ -448,80 +347,18 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     let opts = run_options(exp, tick_limit, s.checkpoint_every);
 
     // (variant position, run index) of every run of this shard, in global order
-    let mut jobs: Vec<(usize, u32)> = Vec::new();
-    for (v, _) in variants.iter().enumerate() {
-        for r in 0..s.runs {
-            let g = v as u64 * u64::from(s.runs) + u64::from(r);
-            if s.shard.takes(g) {
-                jobs.push((v, r));
-            }
-        }
-    }
-
-    let bar = progress_bar(s.progress, jobs.len() as u64, exp.name);
-    let next = AtomicUsize::new(0);
-    let abort = AtomicBool::new(false);
-    let results: Mutex<Vec<Option<Result<RunRecord, ExperimentError>>>> =
-        Mutex::new((0..jobs.len()).map(|_| None).collect());
-    let threads = s.jobs.clamp(1, jobs.len().max(1));
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| {
-                loop {
-                    if abort.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(v, r)) = jobs.get(i) else { break };
-                    let variant = variants[v];
-                    let spec = run_spec(&world, variant, s.seed, r);
-                    let res = run_one(&s.transport, &spec, &opts)
-                        .map(|res| {
-                            record_of(
-                                r,
-                                spec.controller_seed,
-                                &res,
-                                exp.curve_bucket,
-                                module_count(variant.kind),
-                            )
-                        })
-                        .map_err(|e| match e {
-                            ExperimentError::Run { error, .. } => ExperimentError::Run {
-                                variant: variant.name.to_string(),
-                                run: r,
-                                error,
-                            },
-                            e => e,
-                        });
-                    if res.is_err() {
-                        abort.store(true, Ordering::Relaxed);
-                    }
-                    if let Ok(mut g) = results.lock()
-                        && let Some(slot) = g.get_mut(i)
-                    {
-                        *slot = Some(res);
-                    }
-                    bar.inc(1);
-                }
-            });
-        }
-    });
-    bar.finish_and_clear();
-
-    let results = results
-        .into_inner()
-        .map_err(|_| ExperimentError::Io("a worker thread panicked".into()))?;
+    let jobs = shard_runs(variants.len(), s.runs, s.shard);
+    let progress = Progress {
+        enabled: s.progress,
+        prefix: exp.name,
+        unit: "runs",
+    };
+    let records = par_map(&jobs, s.jobs, progress, |&(v, r)| {
+        run_record(exp, &world, variants[v], s, &opts, r)
+    })?;
     let mut per_variant: Vec<Vec<RunRecord>> = vec![Vec::new(); variants.len()];
-    for (i, res) in results.into_iter().enumerate() {
-        match res {
-            Some(Ok(rec)) => per_variant[jobs[i].0].push(rec),
-            Some(Err(e)) => return Err(e),
-            None => {
-                return Err(ExperimentError::Io(
-                    "a run was not executed (a worker stopped early)".into(),
-                ));
-            }
-        }
+    for (&(v, _), rec) in jobs.iter().zip(records) {
+        per_variant[v].push(rec);
     }
     let vreports = variants
         .iter()
@@ -562,23 +399,6 @@ pub fn goal_text(g: &Goal) -> String {
     }
 }
 
-fn progress_bar(enabled: bool, len: u64, name: &str) -> indicatif::ProgressBar {
-    if !enabled || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_prefix(name.to_string());
-    bar
-}
-
 /// Re-runs run `index` of `variant` exactly as the experiment did, recording its
 /// trajectory (for the report's pictures). Deterministic: the result equals the
 /// original run's.
@@ -602,190 +422,43 @@ pub fn rerun_with_trajectory(
     run_one(&TransportKind::InProc, &spec, &opts)
 }
 
-/// Where reports go.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Outputs {
-    /// `--out DIR`.
-    pub out: Option<PathBuf>,
-    /// `--json FILE` (`-` = stdout).
-    pub json: Option<String>,
-}
-
-/// `host-sim experiment NAME [options]`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ExperimentArgs {
-    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation),
-    /// delayed-1 / delayed-2 (ch. 9, see docs/DELAYED.md).
-    #[arg(value_parser = clap::builder::PossibleValuesParser::new(
-        NAMES.iter().chain(crate::delayed::cli::NAMES.iter()).copied()
-    ))]
-    pub name: String,
-    /// Runs per variant.
-    #[arg(long, default_value_t = 12)]
-    pub runs: u32,
-    /// Master seed (each run's seed derives from it, the variant name and the run index).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Ticks after which a run that has not met its goal fails (default: the world's
-    /// max_ticks, else 10,000; meeden: 5,000).
-    #[arg(long)]
-    pub tick_limit: Option<u32>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    /// Run only shard i of n (runs whose global index % n == i); join with merge-results.
-    #[arg(long, value_name = "i/n")]
-    pub shard: Option<Shard>,
-    /// Write report.md, runs.csv, report.json and the pictures into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Write the JSON report to FILE (`-` = stdout; then the table is not printed).
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<String>,
-    /// World: a built-in name or a world file (default: the experiment's).
-    #[arg(long)]
-    pub world: Option<String>,
-    /// Transport to the firmware: inproc, shm, pipe, pty or serial:PATH[@BAUD].
-    #[arg(long, default_value = "inproc")]
-    pub transport: TransportKind,
-    /// Only these variants (comma-separated).
-    #[arg(long, value_delimiter = ',')]
-    pub variants: Option<Vec<String>>,
-    /// Download a controller checkpoint every N ticks (fault recovery).
-    #[arg(long, value_name = "N")]
-    pub checkpoint_every: Option<u32>,
-    /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
-    /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
-    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Options of delayed-1 / delayed-2.
-    #[command(flatten)]
-    pub delayed: crate::delayed::cli::DelayedArgs,
-}
-
-/// `host-sim merge-results A.json B.json … [--out DIR] [--json FILE]`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct MergeArgs {
-    /// Shard reports (`--json` outputs of `experiment … --shard i/n`).
-    #[arg(required = true)]
-    pub files: Vec<PathBuf>,
-    /// Write the merged report's files into DIR (as `experiment --out`).
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Write the merged JSON to FILE (`-` = stdout).
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<String>,
-}
-
-impl ExperimentArgs {
-    /// The settings these arguments ask for.
-    ///
-    /// # Errors
-    /// A bad `--set`.
-    pub fn settings(&self) -> Result<Settings, ExperimentError> {
-        Ok(Settings {
-            runs: self.runs,
-            seed: self.seed,
-            tick_limit: self.tick_limit,
-            jobs: self.jobs.unwrap_or_else(default_jobs).max(1),
-            shard: self.shard.unwrap_or(Shard::WHOLE),
-            world: self.world.clone(),
-            variants: self.variants.clone(),
-            transport: self.transport.clone(),
-            checkpoint_every: self.checkpoint_every,
-            overrides: ConfigOverrides::parse(&self.set).map_err(ExperimentError::Usage)?,
-            progress: !self.quiet,
-        })
-    }
-}
-
-/// Writes the outputs of a report: `--json`, and with `--out` the directory (report.md,
-/// runs.csv, report.json, pictures); prints the table to stdout unless the JSON goes
-/// there.
+/// The trajectory of every variant's typical run (the run closest to the median,
+/// [`VariantReport::typical_run`]), re-run with its trajectory recorded: deterministic,
+/// so it is the run of the report. With the world the report ran on.
 ///
 /// # Errors
-/// A file could not be written, or the world of the report cannot be had.
-pub fn emit(exp: &Experiment, report: &Report, outputs: &Outputs) -> Result<(), ExperimentError> {
-    if let Some(j) = &outputs.json {
-        crate::report::json::write(report, j).map_err(ExperimentError::Io)?;
-    }
-    if let Some(dir) = &outputs.out {
-        crate::report::markdown::write_dir(exp, report, dir)?;
-    }
-    if outputs.json.as_deref() != Some("-") {
-        print!("{}", crate::report::markdown::summary_table(exp, report));
-        if let Some(dir) = &outputs.out {
-            println!("wrote {}", dir.join("report.md").display());
+/// The report's world cannot be had, its overrides do not parse, or a re-run failed.
+pub fn typical_trajectories(
+    exp: &Experiment,
+    r: &Report,
+) -> Result<(World, Vec<(String, crate::world::Trace)>), ExperimentError> {
+    let origin = r
+        .world_origin
+        .strip_prefix("builtin:")
+        .unwrap_or(&r.world_origin);
+    let (world, limit) = resolve_world(exp, Some(origin), Some(r.tick_limit))?;
+    let ov = ConfigOverrides::parse(&r.overrides).map_err(ExperimentError::Usage)?;
+    let mut traces = Vec::new();
+    for v in &r.variants {
+        let (Some(i), Some(var)) = (v.typical_run(), exp.variant(&v.name)) else {
+            continue;
+        };
+        let res = rerun_with_trajectory(exp, &world, limit, var, &ov, r.seed, i)?;
+        if let Some(trace) = res.trace() {
+            traces.push((v.name.clone(), trace));
         }
     }
-    Ok(())
+    Ok((world, traces))
 }
 
-/// Runs `host-sim experiment`.
+/// Writes the `--out` directory of a report (report.md, runs.csv, report.json and the
+/// pictures, with one typical trajectory per variant).
 ///
 /// # Errors
-/// As [`run`] and [`emit`].
-pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
-    if crate::delayed::cli::is_delayed(&args.name) {
-        return crate::delayed::cli::run_experiment(args)
-            .map_err(|e| ExperimentError::Usage(e.to_string()));
-    }
-    let exp = experiment(&args.name)
-        .ok_or_else(|| ExperimentError::Usage(format!("unknown experiment {}", args.name)))?;
-    let settings = args.settings()?;
-    let t0 = std::time::Instant::now();
-    let report = run(&exp, &settings)?;
-    let elapsed = t0.elapsed();
-    emit(
-        &exp,
-        &report,
-        &Outputs {
-            out: args.out.clone(),
-            json: args.json.clone(),
-        },
-    )?;
-    if !args.quiet {
-        eprintln!(
-            "{}: {} runs in {:.2} s ({} jobs, transport {})",
-            exp.name,
-            report.variants.iter().map(|v| v.runs).sum::<u32>(),
-            elapsed.as_secs_f64(),
-            settings.jobs,
-            settings.transport
-        );
-    }
-    Ok(())
-}
-
-/// Runs `host-sim merge-results`.
-///
-/// # Errors
-/// Unreadable or mismatched reports, or outputs that cannot be written.
-pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
-    let mut parts = Vec::new();
-    for f in &args.files {
-        let r = crate::report::json::read(f).map_err(ExperimentError::Usage)?;
-        parts.push((f.display().to_string(), r));
-    }
-    let merged = crate::report::merge(&parts).map_err(ExperimentError::Usage)?;
-    let exp = experiment(&merged.experiment).ok_or_else(|| {
-        ExperimentError::Usage(format!(
-            "the reports are of an unknown experiment `{}`",
-            merged.experiment
-        ))
-    })?;
-    emit(
-        &exp,
-        &merged,
-        &Outputs {
-            out: args.out.clone(),
-            json: args.json.clone(),
-        },
-    )
+/// As [`typical_trajectories`], or a file could not be written.
+pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), ExperimentError> {
+    let (world, traces) = typical_trajectories(exp, r)?;
+    crate::report::markdown::write_dir(exp, r, dir, &world, &traces).map_err(ExperimentError::Io)
 }
 
 /// Changes to every selected variant's configuration (`--set KEY=VALUE`), for

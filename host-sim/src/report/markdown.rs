@@ -11,11 +11,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::experiments::{self, Experiment, ExperimentError};
+use crate::study::Experiment;
+use crate::world::{Trace, World};
 use crate::report::{Report, VariantReport, stats};
 
-fn io(e: impl std::fmt::Display) -> ExperimentError {
-    ExperimentError::Io(e.to_string())
+fn io(e: impl std::fmt::Display) -> String {
+    e.to_string()
 }
 
 fn f1(x: Option<f64>) -> String {
@@ -679,16 +680,22 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
     s
 }
 
-/// Writes the `--out` directory (see the module docs).
+/// Writes the `--out` directory (see the module docs); `traces` are the typical
+/// trajectories of the variants (by name) in `world`.
 ///
 /// # Errors
-/// A file could not be written, or the world / a re-run for a trajectory failed.
-pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), ExperimentError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| io(format!("cannot create {}: {e}", dir.display())))?;
+/// A file could not be written.
+pub fn write_dir(
+    exp: &Experiment,
+    r: &Report,
+    dir: &Path,
+    world: &World,
+    traces: &[(String, Trace)],
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let w = |name: &str, text: String| {
         let p = dir.join(name);
-        std::fs::write(&p, text).map_err(|e| io(format!("cannot write {}: {e}", p.display())))
+        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
     };
     w("report.json", super::json::to_string(r))?;
     w("runs.csv", super::csv::to_string(r))?;
@@ -701,23 +708,9 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
     super::plots::learning_curves(r)
         .save(dir.join("learning-curves.png"))
         .map_err(io)?;
-    // one typical trajectory per variant: re-run the run closest to the median
-    // (deterministic, so it is the run of the report)
-    let origin = r
-        .world_origin
-        .strip_prefix("builtin:")
-        .unwrap_or(&r.world_origin);
-    let (world, limit) = experiments::resolve_world(exp, Some(origin), Some(r.tick_limit))?;
-    for v in &r.variants {
-        let (Some(i), Some(var)) = (v.typical_run(), exp.variant(&v.name)) else {
-            continue;
-        };
-        let ov =
-            experiments::ConfigOverrides::parse(&r.overrides).map_err(ExperimentError::Usage)?;
-        let res = experiments::rerun_with_trajectory(exp, &world, limit, var, &ov, r.seed, i)?;
-        let Some(trace) = res.trace() else { continue };
-        super::plots::trajectory(&world, &trace)
-            .save(dir.join(format!("trajectory-{}.png", v.name)))
+    for (name, trace) in traces {
+        super::plots::trajectory(world, trace)
+            .save(dir.join(format!("trajectory-{name}.png")))
             .map_err(io)?;
     }
     w("report.md", report_md(exp, r))?;

@@ -18,7 +18,7 @@ pub mod stats;
 
 use serde::{Deserialize, Serialize};
 
-use crate::experiments::Variant;
+use crate::study::Variant;
 
 /// Which shard a report holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,7 +34,7 @@ pub struct ShardInfo {
 pub struct RunRecord {
     /// Run index within its variant.
     pub index: u32,
-    /// Its seed ([`crate::experiments::run_seed`]).
+    /// Its seed ([`crate::runner::run_seed`]).
     pub seed: u64,
     /// Goal met.
     pub success: bool,

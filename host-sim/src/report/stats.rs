@@ -2,14 +2,17 @@
 //!
 //! - [`mean`], [`sd`] (sample standard deviation, `n − 1` in the denominator);
 //! - [`welch`]: Welch's t statistic, the Welch–Satterthwaite degrees of freedom and the
-//!   two-sided p-value from the Student-t distribution;
-//! - [`student_t_cdf`] through the regularized incomplete beta function
-//!   [`inc_beta`] (Lentz's continued fraction, as in *Numerical Recipes* §6.4) and a
-//!   Lanczos [`ln_gamma`].
+//!   two-sided p-value from the Student-t distribution ([`student_t_two_sided_p`]);
+//! - [`binomial_at_least`]: the one-sided binomial test.
+//!
+//! The distribution functions are [`statrs`]' (its regularized incomplete beta
+//! function); this module only checks the domains and turns NaNs into `None`.
 //!
 //! Everything is plain `f64` arithmetic with no randomness: same input ⇒ same output,
 //! bit for bit. Functions return `None` where a statistic is undefined (too few
 //! samples, zero variance in both groups, non-finite input) instead of a NaN.
+
+use statrs::distribution::{Binomial, DiscreteCDF, StudentsT, ContinuousCDF};
 
 /// Arithmetic mean; `None` for an empty slice or a non-finite result.
 pub fn mean(xs: &[f64]) -> Option<f64> {
@@ -97,7 +100,7 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<Welch> {
 }
 
 /// Two-sided p-value `P(|T| ≥ |t|)` of Student's t with `df > 0` degrees of freedom
-/// (`df` need not be an integer): `I_{df/(df+t²)}(df/2, 1/2)`.
+/// (`df` need not be an integer), from [`statrs`]' Student-t distribution.
 pub fn student_t_two_sided_p(t: f64, df: f64) -> Option<f64> {
     if df.is_nan() || df <= 0.0 || t.is_nan() || !df.is_finite() {
         return None;
@@ -105,8 +108,9 @@ pub fn student_t_two_sided_p(t: f64, df: f64) -> Option<f64> {
     if t.is_infinite() {
         return Some(0.0);
     }
-    let x = df / (df + t * t);
-    inc_beta(x, 0.5 * df, 0.5).map(|p| p.clamp(0.0, 1.0))
+    let dist = StudentsT::new(0.0, 1.0, df).ok()?;
+    let p = 2.0 * dist.sf(t.abs());
+    p.is_finite().then(|| p.clamp(0.0, 1.0))
 }
 
 /// The cumulative distribution function of Student's t with `df > 0` degrees of
@@ -116,106 +120,16 @@ pub fn student_t_cdf(t: f64, df: f64) -> Option<f64> {
     Some(if t >= 0.0 { 1.0 - 0.5 * p } else { 0.5 * p })
 }
 
-/// `ln Γ(x)` for `x > 0` (Lanczos approximation, g = 7, 9 terms; relative error
-/// below 1e-14 over the range used here). `None` for `x ≤ 0` or non-finite `x`.
-pub fn ln_gamma(x: f64) -> Option<f64> {
-    if x.is_nan() || x <= 0.0 || !x.is_finite() {
-        return None;
-    }
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        // reflection: Γ(x)Γ(1−x) = π / sin(πx)
-        let s = (std::f64::consts::PI * x).sin();
-        return Some(std::f64::consts::PI.ln() - s.ln() - ln_gamma(1.0 - x)?);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + G + 0.5;
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    Some(0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln())
-}
-
-/// The regularized incomplete beta function `I_x(a, b)` for `x ∈ [0, 1]`, `a, b > 0`.
-/// `None` outside that domain or if the continued fraction does not converge.
-pub fn inc_beta(x: f64, a: f64, b: f64) -> Option<f64> {
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !(0.0..=1.0).contains(&x) || !positive(a) || !positive(b) {
-        return None;
-    }
-    if x == 0.0 {
-        return Some(0.0);
-    }
-    if x == 1.0 {
-        return Some(1.0);
-    }
-    let ln_front = ln_gamma(a + b)? - ln_gamma(a)? - ln_gamma(b)? + a * x.ln() + b * (1.0 - x).ln();
-    let front = ln_front.exp();
-    // The continued fraction converges fast for x < (a + 1) / (a + b + 2); use the
-    // symmetry I_x(a, b) = 1 − I_{1−x}(b, a) otherwise.
-    if x < (a + 1.0) / (a + b + 2.0) {
-        Some(front * beta_cf(x, a, b)? / a)
-    } else {
-        Some(1.0 - front * beta_cf(1.0 - x, b, a)? / b)
-    }
-}
-
-/// Lentz's method for the continued fraction of the incomplete beta function.
-fn beta_cf(x: f64, a: f64, b: f64) -> Option<f64> {
-    const MAX_ITER: usize = 300;
-    const EPS: f64 = 1e-15;
-    const TINY: f64 = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..=MAX_ITER {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < EPS {
-            return Some(h);
-        }
-    }
-    None
+/// One-sided binomial test: `P(X ≥ k)` for `X ~ Binomial(n, p)`, from [`statrs`]'
+/// binomial distribution. `None` for `p` outside `[0, 1]`.
+pub fn binomial_at_least(k: u32, n: u32, p: f64) -> Option<f64> {
+    let dist = Binomial::new(p, u64::from(n)).ok()?;
+    Some(match k {
+        0 => 1.0,
+        k if k > n => 0.0,
+        // P(X ≥ k) = P(X > k − 1)
+        k => dist.sf(u64::from(k - 1)).clamp(0.0, 1.0),
+    })
 }
 
 #[cfg(test)]
@@ -243,62 +157,18 @@ mod tests {
     }
 
     #[test]
-    fn ln_gamma_matches_factorials_and_half() {
-        // Γ(n) = (n − 1)!
-        let mut f = 1.0f64;
-        for n in 1..20 {
-            if n > 1 {
-                f *= (n - 1) as f64;
-            }
-            assert!(
-                close(ln_gamma(n as f64).unwrap(), f.ln(), 1e-11),
-                "ln Γ({n})"
-            );
-        }
-        // Γ(1/2) = √π
-        assert!(close(
-            ln_gamma(0.5).unwrap(),
-            std::f64::consts::PI.sqrt().ln(),
-            1e-13
-        ));
-        assert!(close(
-            ln_gamma(0.25).unwrap(),
-            1.288_022_524_698_077_5,
-            1e-12
-        ));
-        assert_eq!(ln_gamma(0.0), None);
-        assert_eq!(ln_gamma(-1.0), None);
-    }
-
-    #[test]
-    fn inc_beta_closed_forms() {
-        for &x in &[0.0, 0.01, 0.2, 0.5, 0.73, 0.99, 1.0] {
-            assert!(
-                close(inc_beta(x, 1.0, 1.0).unwrap(), x, 1e-13),
-                "I_x(1,1) {x}"
-            );
-            assert!(close(inc_beta(x, 3.0, 1.0).unwrap(), x.powi(3), 1e-13));
-            assert!(close(
-                inc_beta(x, 1.0, 4.0).unwrap(),
-                1.0 - (1.0 - x).powi(4),
-                1e-13
-            ));
-        }
-        for &a in &[0.5, 2.0, 7.5, 40.0] {
-            assert!(
-                close(inc_beta(0.5, a, a).unwrap(), 0.5, 1e-12),
-                "symmetric {a}"
-            );
-        }
-        // I_x(1/2, 1/2) = (2/π) asin(√x)
-        let x: f64 = 0.3;
-        assert!(close(
-            inc_beta(x, 0.5, 0.5).unwrap(),
-            2.0 / std::f64::consts::PI * x.sqrt().asin(),
-            1e-12
-        ));
-        assert_eq!(inc_beta(1.5, 1.0, 1.0), None);
-        assert_eq!(inc_beta(0.5, 0.0, 1.0), None);
+    fn binomial_tail_of_known_counts() {
+        // P(X ≥ 8), X ~ B(10, ½) = (45 + 10 + 1) / 1024
+        assert!(close(binomial_at_least(8, 10, 0.5).unwrap(), 56.0 / 1024.0, 1e-14));
+        // P(X ≥ 1), X ~ B(5, ½) = 1 − 1/32
+        assert!(close(binomial_at_least(1, 5, 0.5).unwrap(), 31.0 / 32.0, 1e-14));
+        // P(X ≥ 3), X ~ B(4, 0.3) = 4·0.3³·0.7 + 0.3⁴
+        let want = 4.0 * 0.3f64.powi(3) * 0.7 + 0.3f64.powi(4);
+        assert!(close(binomial_at_least(3, 4, 0.3).unwrap(), want, 1e-14));
+        assert_eq!(binomial_at_least(0, 7, 0.5), Some(1.0));
+        assert_eq!(binomial_at_least(8, 7, 0.5), Some(0.0));
+        assert_eq!(binomial_at_least(7, 7, 0.5), Some(1.0 / 128.0));
+        assert_eq!(binomial_at_least(1, 7, 1.5), None);
     }
 
     #[test]

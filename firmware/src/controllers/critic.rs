@@ -30,8 +30,8 @@ use core::fmt;
 
 use protocol::{Combine, CriticConfig, SignalMerge};
 
-use crate::controllers::Inputs;
-use crate::controllers::state::{Loader, Persist, Saver};
+use super::inputs::Inputs;
+use super::state::{Loader, Persist, Saver};
 
 /// A reinforcement signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

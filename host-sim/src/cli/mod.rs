@@ -1,5 +1,9 @@
 //! The command line: one subcommand per job. Each handler lives in the module it belongs
-//! to; this file only parses arguments and dispatches.
+//! to; this module only parses arguments and dispatches. The study commands' own
+//! arguments and outputs are in [`experiment`] and [`delayed`].
+
+pub mod delayed;
+pub mod experiment;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -44,9 +48,9 @@ pub enum Command {
     /// What every firmware controller holds in RAM (`--json -` for JSON).
     Footprint(crate::footprint::FootprintArgs),
     /// Run a study: `experiment crill|merge|meeden [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
-    Experiment(Box<crate::experiments::ExperimentArgs>),
+    Experiment(Box<ExperimentArgs>),
     /// Join shard reports of one experiment into one report.
-    MergeResults(crate::experiments::MergeArgs),
+    MergeResults(MergeArgs),
     /// Closed loop in-process vs over shared memory, per wait strategy, vs raw iceoryx2
     /// (`bench --json -`).
     Bench(crate::bench::BenchArgs),
@@ -76,10 +80,10 @@ pub fn main() -> ExitCode {
             if args.transport.is_external() {
                 install_ctrlc();
             }
-            crate::experiments::run_cli(&args).map_err(Into::into)
+            run_experiment(&args).map_err(Into::into)
         }
         Some(Command::MergeResults(args)) => {
-            crate::experiments::run_merge_cli(&args).map_err(Into::into)
+            experiment::run_merge_cli(&args).map_err(Into::into)
         }
         Some(Command::Bench(args)) => crate::bench::run_cli(&args).map_err(Into::into),
         Some(Command::View(args)) => return crate::view::run_cli(&args),
@@ -92,6 +96,85 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `host-sim experiment NAME [options]`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ExperimentArgs {
+    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation),
+    /// delayed-1 / delayed-2 (ch. 9, see docs/DELAYED.md).
+    #[arg(value_parser = clap::builder::PossibleValuesParser::new(
+        crate::experiments::NAMES.iter().chain(delayed::NAMES.iter()).copied()
+    ))]
+    pub name: String,
+    /// Runs per variant.
+    #[arg(long, default_value_t = 12)]
+    pub runs: u32,
+    /// Master seed (each run's seed derives from it, the variant name and the run index).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Ticks after which a run that has not met its goal fails (default: the world's
+    /// max_ticks, else 10,000; meeden: 5,000).
+    #[arg(long)]
+    pub tick_limit: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only shard i of n (runs whose global index % n == i); join with merge-results.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<crate::runner::Shard>,
+    /// Write report.md, runs.csv, report.json and the pictures into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Write the JSON report to FILE (`-` = stdout; then the table is not printed).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<String>,
+    /// World: a built-in name or a world file (default: the experiment's).
+    #[arg(long)]
+    pub world: Option<String>,
+    /// Transport to the firmware: inproc, shm, pipe, pty or serial:PATH[@BAUD].
+    #[arg(long, default_value = "inproc")]
+    pub transport: crate::link::TransportKind,
+    /// Only these variants (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub variants: Option<Vec<String>>,
+    /// Download a controller checkpoint every N ticks (fault recovery).
+    #[arg(long, value_name = "N")]
+    pub checkpoint_every: Option<u32>,
+    /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
+    /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
+    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Options of delayed-1 / delayed-2.
+    #[command(flatten)]
+    pub delayed: delayed::DelayedArgs,
+}
+
+/// `host-sim merge-results A.json B.json … [--out DIR] [--json FILE]`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// Shard reports (`--json` outputs of `experiment … --shard i/n`).
+    #[arg(required = true)]
+    pub files: Vec<std::path::PathBuf>,
+    /// Write the merged report's files into DIR (as `experiment --out`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Write the merged JSON to FILE (`-` = stdout).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<String>,
+}
+
+/// Runs `host-sim experiment`: a delayed-response study or one of the thesis' others.
+fn run_experiment(args: &ExperimentArgs) -> Result<(), crate::experiments::ExperimentError> {
+    if delayed::is_delayed(&args.name) {
+        return delayed::run_experiment(args)
+            .map_err(|e| crate::experiments::ExperimentError::Usage(e.to_string()));
+    }
+    experiment::run_cli(args)
 }
 
 /// Ctrl-C while firmware processes run: stop every shared-memory transport (runs end,
@@ -111,7 +194,7 @@ fn install_ctrlc() {
 #[derive(Parser, Debug)]
 struct Headline {
     #[command(flatten)]
-    args: crate::experiments::ExperimentArgs,
+    args: ExperimentArgs,
 }
 
 /// `host-sim` with no arguments: the table 6 experiment (crill-mlp, merge-v1, merge-v2,
@@ -134,5 +217,5 @@ fn headline() -> Result<(), crate::experiments::ExperimentError> {
         "host-sim: the headline: table 6 (merge experiment, 12 runs per variant), firmware \
          as its own process over iceoryx2 shared memory (`host-sim --help` for everything else)"
     );
-    crate::experiments::run_cli(&h.args)
+    run_experiment(&h.args)
 }

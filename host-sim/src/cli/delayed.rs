@@ -8,11 +8,13 @@
 
 use std::path::PathBuf;
 
-use crate::experiments::ExperimentArgs;
+use crate::delayed::experiment::{
+    BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport,
+};
+use crate::delayed::train::{Phase2Start, Recipe, Training};
+use crate::delayed::{report, study1, study2};
 
-use super::experiment::{BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport};
-use super::train::{Phase2Start, Recipe, Training};
-use super::{report, study1, study2};
+use super::ExperimentArgs;
 
 /// The experiment names this module serves.
 pub const NAMES: [&str; 2] = [study1::NAME, study2::NAME];
