@@ -23,13 +23,13 @@
 
 use protocol::{ControllerConfig, ControllerKind, ModuleTraining, Telemetry};
 
+use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
     WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec,
 };
-use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
 use crate::nets::{Mlp, Slp, SlpFeedback, Srn};
 use crate::rng::Rng;

@@ -15,13 +15,13 @@
 
 use protocol::{ControllerConfig, ControllerKind, Telemetry};
 
+use super::critic::{Critic, Reinforcement, Signal};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
     ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step, WeightBlock, crbp_parts,
     fingerprint, hvec, reinforcement_vec,
 };
-use super::critic::{Critic, Reinforcement, Signal};
 use crate::learning::crbp;
 use crate::nets::{Mlp, Net};
 use crate::rng::Rng;

@@ -24,13 +24,13 @@
 
 use protocol::{ControllerConfig, ControllerKind, GateRule, Telemetry};
 
+use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::controllers::module::ModuleNet;
 use crate::controllers::state::{self, Loader, Persist, Saver, StateError};
 use crate::controllers::{
     BUDGET_BYTES, ConfigError, Controller, InPlace, Inputs, Learning, SensorShape, Step,
     WeightBlock, crbp_parts, fingerprint, hvec, reinforcement_vec, weighted_delta,
 };
-use super::critic::{Critic, Reinforcement, SensorType, Signal};
 use crate::learning::crbp;
 use crate::math;
 use crate::nets::{GateMlp, GateSrn, Mlp};

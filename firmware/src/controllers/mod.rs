@@ -48,8 +48,8 @@ pub use state::StateError;
 
 use protocol::{ControllerConfig, ControllerKind, FaultCode, ModuleTraining, Telemetry};
 
-use critic::{Critic, CriticConfigError, Signal};
 use crate::learning::crbp;
+use critic::{Critic, CriticConfigError, Signal};
 
 /// State budget of every ch. 6/7 controller (all Crill variants, ME, MERGe v1/v2):
 /// `size_of` of the controller, i.e. everything a board holds in RAM for it.

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use crate::delayed::experiment::{
     BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport,
 };
-use crate::delayed::train::{Phase2Start, Recipe, Training};
+use crate::delayed::train::{Phase2Start, Recipe, TrainConfig, Training};
 use crate::delayed::{report, study1, study2};
 
 use super::ExperimentArgs;
@@ -134,24 +134,9 @@ pub fn parse_delays(s: &str) -> Result<Vec<u32>, String> {
 /// # Errors
 /// [`DelayedError::Usage`] for options that do not apply or do not parse.
 pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
-    let u = |s: String| DelayedError::Usage(s);
-    let study2 = args.name == study2::NAME;
-    if args.shard.is_some() {
-        return Err(u(format!("{}: --shard does not apply", args.name)));
-    }
-    if args.world.is_some() {
-        return Err(u(format!(
-            "{}: --world does not apply (the study's own worlds are used)",
-            args.name
-        )));
-    }
-    if !args.set.is_empty() || args.checkpoint_every.is_some() {
-        return Err(u(format!(
-            "{}: --set / --checkpoint-every do not apply",
-            args.name
-        )));
-    }
+    refuse_inapplicable(args)?;
     let d = &args.delayed;
+    let study2 = args.name == study2::NAME;
     let mut s = if study2 {
         Settings::study2()
     } else {
@@ -160,7 +145,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     s.seed = args.seed;
     if let Some(r) = &d.recipe {
         s.recipe = Recipe::from_name(r)
-            .ok_or_else(|| u(format!("--recipe: `{r}` (choose memory or thesis)")))?;
+            .ok_or_else(|| usage(format!("--recipe: `{r}` (choose memory or thesis)")))?;
         s.train = s.recipe.config();
     }
     if let Some(j) = args.jobs {
@@ -176,7 +161,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
         BoardPath::Link(args.transport.clone())
     };
     if let Some(x) = &d.delays {
-        s.delays = parse_delays(x).map_err(u)?;
+        s.delays = parse_delays(x).map_err(usage)?;
     }
     if let Some(n) = d.seeds {
         s.seeds = n;
@@ -190,89 +175,121 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     if let Some(t) = d.train_delay {
         s.train_delay = t;
     }
-    if let Some(e) = d.epochs1 {
-        s.train.phase1.epochs = e;
-    }
-    if let Some(e) = d.epochs2 {
-        s.train.phase2.epochs = e;
-    }
     if let Some(j) = d.judge_steps {
         s.judge_steps = j.max(1);
     }
+    apply_training(d, &mut s.train)?;
+    s.nets = nets(args, study2)?;
+    Ok(s)
+}
+
+fn usage(s: String) -> DelayedError {
+    DelayedError::Usage(s)
+}
+
+/// The shared experiment options the delayed studies refuse.
+fn refuse_inapplicable(args: &ExperimentArgs) -> Result<(), DelayedError> {
+    if args.shard.is_some() {
+        return Err(usage(format!("{}: --shard does not apply", args.name)));
+    }
+    if args.world.is_some() {
+        return Err(usage(format!(
+            "{}: --world does not apply (the study's own worlds are used)",
+            args.name
+        )));
+    }
+    if !args.set.is_empty() || args.checkpoint_every.is_some() {
+        return Err(usage(format!(
+            "{}: --set / --checkpoint-every do not apply",
+            args.name
+        )));
+    }
+    Ok(())
+}
+
+/// The training options over the recipe's settings.
+fn apply_training(d: &DelayedArgs, t: &mut TrainConfig) -> Result<(), DelayedError> {
+    if let Some(e) = d.epochs1 {
+        t.phase1.epochs = e;
+    }
+    if let Some(e) = d.epochs2 {
+        t.phase2.epochs = e;
+    }
     if let Some(p) = &d.phase2_start {
-        s.train.phase2_start = match p.as_str() {
+        t.phase2_start = match p.as_str() {
             "fresh" => Phase2Start::Fresh,
             "phase1" => Phase2Start::FromPhase1,
             "sequential" => Phase2Start::Sequential,
             _ => {
-                return Err(u(format!(
+                return Err(usage(format!(
                     "--phase2-start: `{p}` (choose sequential, fresh or phase1)"
                 )));
             }
         };
     }
-    if let Some(t) = &d.training {
-        s.train.training = Training::from_name(t)
-            .ok_or_else(|| u(format!("--training: `{t}` (choose bptt or elman)")))?;
+    if let Some(m) = &d.training {
+        t.training = Training::from_name(m)
+            .ok_or_else(|| usage(format!("--training: `{m}` (choose bptt or elman)")))?;
     }
     if let Some(k) = d.bptt_every {
-        s.train.bptt_every = k;
+        t.bptt_every = k;
     }
     if let Some(w) = d.decision_weight {
         if !(w.is_finite() && w > 0.0) {
-            return Err(u(format!(
+            return Err(usage(format!(
                 "--decision-weight: {w} is not a positive number"
             )));
         }
-        s.train.decision_weight = w;
+        t.decision_weight = w;
     }
     for (v, name, slot) in [
-        (d.lr1, "--lr1", &mut s.train.phase1.lr),
-        (d.lr2, "--lr2", &mut s.train.phase2.lr),
-        (d.momentum2, "--momentum2", &mut s.train.phase2.momentum),
+        (d.lr1, "--lr1", &mut t.phase1.lr),
+        (d.lr2, "--lr2", &mut t.phase2.lr),
+        (d.momentum2, "--momentum2", &mut t.phase2.momentum),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(u(format!("{name}: {v} is not a non-negative number")));
+                return Err(usage(format!("{name}: {v} is not a non-negative number")));
             }
             *slot = v;
         }
     }
-    let gains: Vec<f32> = d.gains.clone().unwrap_or_else(|| GAINS.to_vec());
-    let default_nets: Vec<NetName> = if study2 {
-        NetName::THESIS.to_vec()
-    } else {
-        vec![NetName::Esrn]
-    };
-    let nets: Vec<NetName> = match &args.variants {
-        None => default_nets,
+    Ok(())
+}
+
+/// The nets `--variants` selects (default: study 1 the enhanced SRN, study 2 the
+/// thesis' four), the enhanced SRN once per `--gains` gain.
+fn nets(args: &ExperimentArgs, study2: bool) -> Result<Vec<NetSpec>, DelayedError> {
+    let gains: Vec<f32> = args.delayed.gains.clone().unwrap_or_else(|| GAINS.to_vec());
+    let mut names: Vec<NetName> = Vec::new();
+    match &args.variants {
+        None if study2 => names = NetName::THESIS.to_vec(),
+        None => names.push(NetName::Esrn),
         Some(v) => {
-            let mut out = Vec::new();
             for n in v {
                 let net = NetName::from_name(n).ok_or_else(|| {
-                    u(format!(
+                    usage(format!(
                         "--variants: `{n}` is not a net (esrn, hybrid, sdm, narx, esrn-16)"
                     ))
                 })?;
-                if !out.contains(&net) {
-                    out.push(net);
+                if !names.contains(&net) {
+                    names.push(net);
                 }
             }
-            out
         }
-    };
-    s.nets = Vec::new();
-    for n in nets {
+    }
+    let mut out = Vec::new();
+    for n in names {
         if n.has_gain() {
-            s.nets.extend(gains.iter().map(|g| NetSpec {
+            out.extend(gains.iter().map(|g| NetSpec {
                 net: n,
                 gain: Some(*g),
             }));
         } else {
-            s.nets.push(NetSpec { net: n, gain: None });
+            out.push(NetSpec { net: n, gain: None });
         }
     }
-    Ok(s)
+    Ok(out)
 }
 
 /// Runs the study `args.name`.

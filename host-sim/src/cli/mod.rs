@@ -82,9 +82,7 @@ pub fn main() -> ExitCode {
             }
             run_experiment(&args).map_err(Into::into)
         }
-        Some(Command::MergeResults(args)) => {
-            experiment::run_merge_cli(&args).map_err(Into::into)
-        }
+        Some(Command::MergeResults(args)) => experiment::run_merge_cli(&args).map_err(Into::into),
         Some(Command::Bench(args)) => crate::bench::run_cli(&args).map_err(Into::into),
         Some(Command::View(args)) => return crate::view::run_cli(&args),
         None => headline().map_err(Into::into),

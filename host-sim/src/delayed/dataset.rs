@@ -17,6 +17,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use serde::Deserialize;
+use serde::de::IgnoredAny;
 use serde_json::{Map, Value, json};
 
 use crate::world::{Readings, RobotKind, SensorKind, World};
@@ -442,131 +444,48 @@ impl Dataset {
         let Some((hl, htext)) = lines.next() else {
             return Err(invalid(origin, 0, "", "empty file: no header line"));
         };
-        let hv = parse_object(origin, hl, htext)?;
-        let header = parse_header(origin, hl, &hv)?;
+        let at = |line| Place { origin, line };
         let mut ds = Dataset {
-            header,
+            header: parse_header(at(hl), htext)?,
             sequences: Vec::new(),
         };
         let layout = ds.header.robot.clone();
-        let codes = 1u64 << layout.motor_bits();
-        let mut remaining = 0usize;
-        let mut last_seq_line = hl;
-        for (ln, l) in lines {
-            let v = parse_object(origin, ln, l)?;
-            let line = ln;
-            if remaining == 0 {
-                if v.contains_key("t") && !v.contains_key("sequence") {
-                    return Err(invalid(
-                        origin,
-                        line,
-                        "t",
-                        "a frame line where a sequence line was expected (more frames than the sequence's `frames`)",
-                    ));
+        // the open sequence's line and the frames it still lacks
+        let mut open: Option<(usize, usize)> = None;
+        for (line, l) in lines {
+            let p = at(line);
+            let kind: LineKind = p.read(l)?;
+            match open {
+                None | Some((_, 0)) => {
+                    let (s, frames) = parse_sequence(p, l, &kind, ds.sequences.len())?;
+                    open = Some((line, frames));
+                    ds.sequences.push(s);
                 }
-                let idx = get_u64(origin, line, &v, "sequence")?;
-                if idx != ds.sequences.len() as u64 {
-                    return Err(invalid(
-                        origin,
-                        line,
-                        "sequence",
-                        format!("sequence {idx}, expected {}", ds.sequences.len()),
-                    ));
-                }
-                let frames = get_u64(origin, line, &v, "frames")? as usize;
-                let label = match v.get("label") {
-                    None | Some(Value::Null) => String::new(),
-                    Some(Value::String(s)) => s.clone(),
-                    Some(_) => return Err(invalid(origin, line, "label", "not a string")),
-                };
-                let turn = match v.get("turn") {
-                    None | Some(Value::Null) => None,
-                    Some(Value::String(s)) if s == "left" => Some(TurnDir::Left),
-                    Some(Value::String(s)) if s == "right" => Some(TurnDir::Right),
-                    Some(_) => {
-                        return Err(invalid(
-                            origin,
-                            line,
-                            "turn",
-                            "not \"left\", \"right\" or null",
+                Some((seq_line, remaining)) => {
+                    if kind.sequence.is_some() {
+                        return Err(p.invalid(
+                            "sequence",
+                            format!(
+                                "a new sequence while the sequence on line {seq_line} still lacks {remaining} frame(s)"
+                            ),
                         ));
                     }
-                };
-                let opt = |k: &str| -> Result<Option<u64>, DatasetError> {
-                    match v.get(k) {
-                        None | Some(Value::Null) => Ok(None),
-                        Some(_) => get_u64(origin, line, &v, k).map(Some),
-                    }
-                };
-                ds.sequences.push(Sequence {
-                    label,
-                    turn,
-                    lost_at: opt("lost_at")?,
-                    turn_at: opt("turn_at")?,
-                    go_at: opt("go_at")?,
-                    frames: Vec::with_capacity(frames),
-                });
-                remaining = frames;
-                last_seq_line = line;
-                continue;
-            }
-            // a frame line
-            if v.contains_key("sequence") {
-                return Err(invalid(
-                    origin,
-                    line,
-                    "sequence",
-                    format!(
-                        "a new sequence while the sequence on line {last_seq_line} still lacks {remaining} frame(s)"
-                    ),
-                ));
-            }
-            // Cannot fail: a sequence was pushed when `remaining` was set.
-            let Some(seq) = ds.sequences.last_mut() else {
-                return Err(invalid(origin, line, "", "frame before any sequence"));
-            };
-            let t = get_u64(origin, line, &v, "t")?;
-            if t != seq.frames.len() as u64 {
-                return Err(invalid(
-                    origin,
-                    line,
-                    "t",
-                    format!("tick {t}, expected {}", seq.frames.len()),
-                ));
-            }
-            let mut r = Readings::default();
-            read_bools(origin, line, &v, "bump", layout.bump.len(), &mut r.bump)?;
-            read_floats(origin, line, &v, "range", layout.range.len(), &mut r.range)?;
-            read_floats(origin, line, &v, "light", layout.light.len(), &mut r.light)?;
-            read_floats(origin, line, &v, "extra", layout.extra, &mut r.extra)?;
-            let motor = get_u64(origin, line, &v, "motor")?;
-            if motor >= codes {
-                return Err(invalid(
-                    origin,
-                    line,
-                    "motor",
-                    format!(
-                        "{motor} is not a motor code of the {}-bit robot (0..{})",
-                        layout.motor_bits(),
-                        codes - 1
-                    ),
-                ));
-            }
-            for k in v.keys() {
-                if !["t", "bump", "range", "light", "extra", "motor"].contains(&k.as_str()) {
-                    return Err(invalid(origin, line, k, "unknown field in a frame line"));
+                    // Cannot fail: a sequence was pushed when `open` was set.
+                    let Some(seq) = ds.sequences.last_mut() else {
+                        return Err(p.invalid("", "frame before any sequence"));
+                    };
+                    seq.frames
+                        .push(parse_frame(p, l, &layout, seq.frames.len())?);
+                    open = Some((seq_line, remaining - 1));
                 }
             }
-            seq.frames.push(Frame {
-                readings: r,
-                motor: motor as u8,
-            });
-            remaining -= 1;
         }
-        if remaining > 0 {
+        if let Some((seq_line, remaining)) = open
+            && remaining > 0
+        {
             return Err(invalid(
                 origin,
-                last_seq_line,
+                seq_line,
                 "frames",
                 format!("the file ends {remaining} frame(s) short of this sequence (truncated?)"),
             ));
@@ -586,191 +505,158 @@ impl Dataset {
     }
 }
 
-fn parse_object(origin: &str, line: usize, text: &str) -> Result<Map<String, Value>, DatasetError> {
-    match serde_json::from_str::<Value>(text) {
-        Ok(Value::Object(m)) => Ok(m),
-        Ok(_) => Err(invalid(origin, line, "", "not a JSON object")),
-        Err(e) => Err(invalid(origin, line, "", format!("not valid JSON ({e})"))),
-    }
+/// A line of the file, for messages and for reading it.
+#[derive(Clone, Copy)]
+struct Place<'a> {
+    origin: &'a str,
+    line: usize,
 }
 
-fn get_u64(
-    origin: &str,
-    line: usize,
-    v: &Map<String, Value>,
-    k: &str,
-) -> Result<u64, DatasetError> {
-    match v.get(k) {
-        None => Err(invalid(origin, line, k, "missing")),
-        Some(x) => x.as_u64().ok_or_else(|| {
-            invalid(
-                origin,
-                line,
-                k,
-                format!("{x} is not a non-negative integer"),
-            )
-        }),
+impl Place<'_> {
+    fn invalid(&self, field: &str, message: impl Into<String>) -> DatasetError {
+        invalid(self.origin, self.line, field, message)
     }
-}
 
-fn get_array<'a>(
-    origin: &str,
-    line: usize,
-    v: &'a Map<String, Value>,
-    k: &str,
-    n: usize,
-) -> Result<&'a [Value], DatasetError> {
-    const EMPTY: &[Value] = &[];
-    match v.get(k) {
-        None if n == 0 => Ok(EMPTY),
-        None => Err(invalid(
-            origin,
-            line,
-            k,
-            format!("missing (the robot has {n})"),
-        )),
-        Some(Value::Array(a)) if a.len() == n => Ok(a),
-        Some(Value::Array(a)) => Err(invalid(
-            origin,
-            line,
-            k,
-            format!("{} values, the robot has {n}", a.len()),
-        )),
-        Some(_) => Err(invalid(origin, line, k, "not an array")),
+    /// The line's JSON as a `T`; a failure names the field at fault by its path
+    /// (`robot.range[2]`, `motor`).
+    fn read<'de, T: Deserialize<'de>>(&self, text: &'de str) -> Result<T, DatasetError> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let v = serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| self.json_error(&e.path().to_string(), e.inner()))?;
+        de.end().map_err(|e| self.json_error("", &e))?;
+        Ok(v)
     }
-}
 
-fn read_floats<const N: usize>(
-    origin: &str,
-    line: usize,
-    v: &Map<String, Value>,
-    k: &str,
-    n: usize,
-    out: &mut heapless::Vec<f32, N>,
-) -> Result<(), DatasetError> {
-    let a = get_array(origin, line, v, k, n)?;
-    if a.len() > N {
-        return Err(invalid(origin, line, k, format!("more than {N} values")));
-    }
-    for (i, x) in a.iter().enumerate() {
-        let f = x.as_f64().ok_or_else(|| {
-            invalid(
-                origin,
-                line,
-                &format!("{k}[{i}]"),
-                format!("{x} is not a number"),
-            )
-        })?;
-        if !(0.0..=1.0).contains(&f) {
-            return Err(invalid(
-                origin,
-                line,
-                &format!("{k}[{i}]"),
-                format!("{f} is outside [0, 1] (readings are normalised)"),
-            ));
+    fn json_error(&self, path: &str, e: &serde_json::Error) -> DatasetError {
+        let full = e.to_string();
+        let position = format!(" at line {} column {}", e.line(), e.column());
+        let what = full.strip_suffix(&position).unwrap_or(&full);
+        if !e.is_data() {
+            return self.invalid(
+                "",
+                format!("not valid JSON ({what} at column {})", e.column()),
+            );
         }
-        // Cannot fail: the length was checked against N.
-        let _ = out.push(f as f32);
+        let path = if path == "." { "" } else { path };
+        // serde names a missing or unknown field in its message, at its object's path
+        let named = ["missing field `", "unknown field `"]
+            .iter()
+            .find_map(|p| what.strip_prefix(p))
+            .and_then(|rest| rest.split('`').next());
+        match (named, path) {
+            (Some(f), "") => self.invalid(f, what),
+            (Some(f), p) => self.invalid(&format!("{p}.{f}"), what),
+            (None, "") => self.invalid("", format!("not a JSON object ({what})")),
+            (None, p) => self.invalid(p, what),
+        }
     }
-    Ok(())
 }
 
-fn read_bools<const N: usize>(
-    origin: &str,
-    line: usize,
-    v: &Map<String, Value>,
-    k: &str,
-    n: usize,
-    out: &mut heapless::Vec<bool, N>,
-) -> Result<(), DatasetError> {
-    let a = get_array(origin, line, v, k, n)?;
-    if a.len() > N {
-        return Err(invalid(origin, line, k, format!("more than {N} values")));
-    }
-    for (i, x) in a.iter().enumerate() {
-        let b = x.as_bool().ok_or_else(|| {
-            invalid(
-                origin,
-                line,
-                &format!("{k}[{i}]"),
-                format!("{x} is not true/false"),
-            )
-        })?;
-        // Cannot fail: the length was checked against N.
-        let _ = out.push(b);
-    }
-    Ok(())
+/// What a line is: a sequence line has `sequence`, a frame line `t`.
+#[derive(Deserialize)]
+struct LineKind {
+    sequence: Option<IgnoredAny>,
+    t: Option<IgnoredAny>,
 }
 
-fn parse_header(origin: &str, line: usize, v: &Map<String, Value>) -> Result<Header, DatasetError> {
-    match v.get("format") {
-        Some(Value::String(s)) if s == FORMAT => {}
+/// The header's `format` and `version`, read before the rest so that a file of
+/// another kind or version is named as such.
+#[derive(Deserialize)]
+struct FormatLine {
+    format: Option<String>,
+    version: Option<u64>,
+}
+
+/// The header line (besides `format` and `version`).
+#[derive(Deserialize)]
+struct HeaderLine {
+    world: String,
+    origin: Option<String>,
+    robot: RobotLine,
+}
+
+/// The header's `robot`.
+#[derive(Deserialize)]
+struct RobotLine {
+    kind: String,
+    motor_bits: Option<u64>,
+    #[serde(default)]
+    bump: Vec<f64>,
+    #[serde(default)]
+    range: Vec<f64>,
+    #[serde(default)]
+    light: Vec<f64>,
+    #[serde(default)]
+    extra: usize,
+}
+
+/// A sequence line.
+#[derive(Deserialize)]
+struct SequenceLine {
+    sequence: u64,
+    frames: usize,
+    label: Option<String>,
+    turn: Option<TurnDir>,
+    lost_at: Option<u64>,
+    turn_at: Option<u64>,
+    go_at: Option<u64>,
+}
+
+/// A frame line: nothing but these fields.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameLine {
+    t: u64,
+    bump: Option<Vec<bool>>,
+    range: Option<Vec<f64>>,
+    light: Option<Vec<f64>>,
+    extra: Option<Vec<f64>>,
+    motor: u64,
+}
+
+fn parse_header(p: Place<'_>, text: &str) -> Result<Header, DatasetError> {
+    let f: FormatLine = p.read(text)?;
+    match f.format.as_deref() {
+        Some(FORMAT) => {}
         Some(x) => {
-            return Err(invalid(
-                origin,
-                line,
+            return Err(p.invalid(
                 "format",
-                format!("{x} is not {FORMAT:?} (not a delayed-response dataset)"),
+                format!("{x:?} is not {FORMAT:?} (not a delayed-response dataset)"),
             ));
         }
         None => {
-            return Err(invalid(
-                origin,
-                line,
+            return Err(p.invalid(
                 "format",
                 format!("missing: the first line must be the header with \"format\":\"{FORMAT}\""),
             ));
         }
     }
-    let version = get_u64(origin, line, v, "version")?;
+    let version = f.version.ok_or_else(|| p.invalid("version", "missing"))?;
     if version != VERSION {
-        return Err(invalid(
-            origin,
-            line,
+        return Err(p.invalid(
             "version",
             format!("version {version}; this build reads version {VERSION}"),
         ));
     }
-    let string = |k: &str| -> Result<String, DatasetError> {
-        match v.get(k) {
-            Some(Value::String(s)) => Ok(s.clone()),
-            Some(_) => Err(invalid(origin, line, k, "not a string")),
-            None => Err(invalid(origin, line, k, "missing")),
-        }
-    };
-    let world = string("world")?;
-    let origin_field = match v.get("origin") {
-        Some(Value::String(s)) => s.clone(),
-        None | Some(Value::Null) => String::new(),
-        Some(_) => return Err(invalid(origin, line, "origin", "not a string")),
-    };
-    let Some(Value::Object(r)) = v.get("robot") else {
-        return Err(invalid(origin, line, "robot", "missing or not an object"));
-    };
-    let kind = match r.get("kind") {
-        Some(Value::String(s)) => RobotKind::from_keyword(s).ok_or_else(|| {
-            invalid(
-                origin,
-                line,
-                "robot.kind",
-                format!("{s:?} is not track, absolute or relative"),
-            )
-        })?,
-        _ => {
-            return Err(invalid(
-                origin,
-                line,
-                "robot.kind",
-                "missing or not a string",
-            ));
-        }
-    };
-    if let Some(mb) = r.get("motor_bits")
-        && mb.as_u64() != Some(u64::from(kind.motor_bits()))
+    let h: HeaderLine = p.read(text)?;
+    Ok(Header {
+        world: h.world,
+        origin: h.origin.unwrap_or_default(),
+        robot: parse_robot(p, h.robot)?,
+    })
+}
+
+fn parse_robot(p: Place<'_>, r: RobotLine) -> Result<Layout, DatasetError> {
+    let kind = RobotKind::from_keyword(&r.kind).ok_or_else(|| {
+        p.invalid(
+            "robot.kind",
+            format!("{:?} is not track, absolute or relative", r.kind),
+        )
+    })?;
+    if let Some(mb) = r.motor_bits
+        && mb != u64::from(kind.motor_bits())
     {
-        return Err(invalid(
-            origin,
-            line,
+        return Err(p.invalid(
             "robot.motor_bits",
             format!(
                 "{mb} does not match the {} robot's {}",
@@ -779,67 +665,143 @@ fn parse_header(origin: &str, line: usize, v: &Map<String, Value>) -> Result<Hea
             ),
         ));
     }
-    let angles = |k: &str, cap: usize| -> Result<Vec<f64>, DatasetError> {
-        let field = format!("robot.{k}");
-        match r.get(k) {
-            None => Ok(Vec::new()),
-            Some(Value::Array(a)) => {
-                if a.len() > cap {
-                    return Err(invalid(
-                        origin,
-                        line,
-                        &field,
-                        format!("{} sensors, at most {cap}", a.len()),
-                    ));
-                }
-                a.iter()
-                    .enumerate()
-                    .map(|(i, x)| {
-                        x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
-                            invalid(
-                                origin,
-                                line,
-                                &format!("{field}[{i}]"),
-                                format!("{x} is not an angle"),
-                            )
-                        })
-                    })
-                    .collect()
-            }
-            Some(_) => Err(invalid(origin, line, &field, "not an array of angles")),
+    let at_most = |k: &str, n: usize, cap: usize, what: &str| {
+        if n > cap {
+            Err(p.invalid(&format!("robot.{k}"), format!("{n} {what}, at most {cap}")))
+        } else {
+            Ok(())
         }
     };
-    let bump = angles("bump", crate::world::MAX_BUMP)?;
-    let range = angles("range", crate::world::MAX_RANGE)?;
-    let light = angles("light", crate::world::MAX_LIGHT)?;
-    let extra = match r.get("extra") {
-        None => 0,
-        Some(x) => {
-            let n = x.as_u64().ok_or_else(|| {
-                invalid(origin, line, "robot.extra", format!("{x} is not a count"))
-            })? as usize;
-            if n > crate::world::MAX_EXTRA {
-                return Err(invalid(
-                    origin,
-                    line,
-                    "robot.extra",
-                    format!("{n} extra channels, at most {}", crate::world::MAX_EXTRA),
-                ));
-            }
-            n
-        }
-    };
-    Ok(Header {
-        world,
-        origin: origin_field,
-        robot: Layout {
-            kind,
-            bump,
-            range,
-            light,
-            extra,
-        },
+    at_most("bump", r.bump.len(), crate::world::MAX_BUMP, "sensors")?;
+    at_most("range", r.range.len(), crate::world::MAX_RANGE, "sensors")?;
+    at_most("light", r.light.len(), crate::world::MAX_LIGHT, "sensors")?;
+    at_most("extra", r.extra, crate::world::MAX_EXTRA, "extra channels")?;
+    Ok(Layout {
+        kind,
+        bump: r.bump,
+        range: r.range,
+        light: r.light,
+        extra: r.extra,
     })
+}
+
+/// Sequence number `index` from its line, with the frames it announces.
+fn parse_sequence(
+    p: Place<'_>,
+    text: &str,
+    kind: &LineKind,
+    index: usize,
+) -> Result<(Sequence, usize), DatasetError> {
+    if kind.t.is_some() && kind.sequence.is_none() {
+        return Err(p.invalid(
+            "t",
+            "a frame line where a sequence line was expected (more frames than the sequence's `frames`)",
+        ));
+    }
+    let s: SequenceLine = p.read(text)?;
+    if s.sequence != index as u64 {
+        return Err(p.invalid(
+            "sequence",
+            format!("sequence {}, expected {index}", s.sequence),
+        ));
+    }
+    let seq = Sequence {
+        label: s.label.unwrap_or_default(),
+        turn: s.turn,
+        lost_at: s.lost_at,
+        turn_at: s.turn_at,
+        go_at: s.go_at,
+        frames: Vec::with_capacity(s.frames),
+    };
+    Ok((seq, s.frames))
+}
+
+/// Frame `t = index` of a sequence from its line, checked against the layout.
+fn parse_frame(
+    p: Place<'_>,
+    text: &str,
+    layout: &Layout,
+    index: usize,
+) -> Result<Frame, DatasetError> {
+    let f: FrameLine = p.read(text)?;
+    if f.t != index as u64 {
+        return Err(p.invalid("t", format!("tick {}, expected {index}", f.t)));
+    }
+    let reading = |field: &str, x: f64| {
+        if (0.0..=1.0).contains(&x) {
+            Ok(x as f32)
+        } else {
+            Err(p.invalid(
+                field,
+                format!("{x} is outside [0, 1] (readings are normalised)"),
+            ))
+        }
+    };
+    let mut r = Readings::default();
+    fill(p, "bump", f.bump, layout.bump.len(), &mut r.bump, |_, b| {
+        Ok(b)
+    })?;
+    fill(
+        p,
+        "range",
+        f.range,
+        layout.range.len(),
+        &mut r.range,
+        reading,
+    )?;
+    fill(
+        p,
+        "light",
+        f.light,
+        layout.light.len(),
+        &mut r.light,
+        reading,
+    )?;
+    fill(p, "extra", f.extra, layout.extra, &mut r.extra, reading)?;
+    let codes = 1u64 << layout.motor_bits();
+    let motor = u8::try_from(f.motor)
+        .ok()
+        .filter(|&m| u64::from(m) < codes)
+        .ok_or_else(|| {
+            p.invalid(
+                "motor",
+                format!(
+                    "{} is not a motor code of the {}-bit robot (0..{})",
+                    f.motor,
+                    layout.motor_bits(),
+                    codes - 1
+                ),
+            )
+        })?;
+    Ok(Frame { readings: r, motor })
+}
+
+/// Fills `out` with the `n` values of field `k` (absent: none, which only `n = 0`
+/// allows), each through `check` with its field name (`range[3]`).
+fn fill<T, U, const N: usize>(
+    p: Place<'_>,
+    k: &str,
+    values: Option<Vec<T>>,
+    n: usize,
+    out: &mut heapless::Vec<U, N>,
+    check: impl Fn(&str, T) -> Result<U, DatasetError>,
+) -> Result<(), DatasetError> {
+    let values = match values {
+        None if n == 0 => Vec::new(),
+        None => return Err(p.invalid(k, format!("missing (the robot has {n})"))),
+        Some(v) => v,
+    };
+    if values.len() != n {
+        return Err(p.invalid(k, format!("{} values, the robot has {n}", values.len())));
+    }
+    if n > N {
+        return Err(p.invalid(k, format!("more than {N} values")));
+    }
+    for (i, x) in values.into_iter().enumerate() {
+        // Cannot fail: the length was checked against N.
+        let _ = out.push(check(&format!("{k}[{i}]"), x)?);
+    }
+    Ok(())
 }
 
 /// Why [`Recorder::record`] refused a frame.

@@ -11,9 +11,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::report::{Report, VariantReport, stats};
 use crate::study::Experiment;
 use crate::world::{Trace, World};
-use crate::report::{Report, VariantReport, stats};
 
 fn io(e: impl std::fmt::Display) -> String {
     e.to_string()
@@ -182,208 +182,217 @@ fn stuck_counts(v: &VariantReport) -> Vec<(u32, u32)> {
 
 /// The thesis' claims judged from this run's numbers.
 pub fn claims(r: &Report) -> Vec<Claim> {
+    match r.experiment.as_str() {
+        "crill" => crill_claims(r),
+        "merge" => merge_claims(r),
+        "meeden" => meeden_claims(r),
+        _ => Vec::new(),
+    }
+}
+
+const MLP_BEST: &str = "MLP modules are best among the Crill variants";
+const SRN_SECOND: &str = "SRN modules come second";
+const SLP_WORST: &str = "SLP modules are worst and the only variant below 100% completion";
+const MODAL_FAILS: &str =
+    "Modality-limited Crill is disastrous: it usually fails, not getting beyond light 2";
+
+/// Table 2: the ranking of the four module variants, the modality-limited variant, and
+/// (not the thesis') the two fig. 13 readings.
+fn crill_claims(r: &Report) -> Vec<Claim> {
+    let get = |n: &str| r.variant(n);
+    let four: Vec<&VariantReport> = ["crill-mlp", "crill-srn", "crill-slp-fb", "crill-slp"]
+        .iter()
+        .filter_map(|n| get(n))
+        .collect();
+    let mut out = if four.len() == 4 {
+        crill_ranking(&four)
+    } else {
+        [MLP_BEST, SRN_SECOND, SLP_WORST]
+            .iter()
+            .map(|c| not_tested(c, "the four module variants"))
+            .collect()
+    };
+    out.push(match get("crill-modal") {
+        Some(v) => modal_claim(v),
+        None => not_tested(MODAL_FAILS, "crill-modal"),
+    });
+    if let (Some(a), Some(b)) = (get("crill-mlp"), get("crill-mlp-figure13")) {
+        out.push(Claim {
+            claim: format!(
+                "(Not a thesis claim: the two fig. 13 readings) the default reading `{}` performs at least as well as the other",
+                a.module_training
+            ),
+            verdict: holds(rank(&[a, b]).first().is_some_and(|v| v.name == a.name)),
+            evidence: format!("{}; {}; {}", brief(a), brief(b), welch_text(a, b)),
+        });
+    }
+    out
+}
+
+/// MLP best, SRN second, SLP worst: `four` are the four module variants.
+fn crill_ranking(four: &[&VariantReport]) -> Vec<Claim> {
+    let ranked = rank(four);
+    let order = ranked
+        .iter()
+        .map(|v| brief(v))
+        .collect::<Vec<_>>()
+        .join(" > ");
+    let pos = |n: &str| ranked.iter().position(|v| v.name == n);
+    let best = pos("crill-mlp") == Some(0);
+    let mut ev = format!("ranking by completion, then mean ticks: {order}");
+    if let (Some(a), Some(b)) = (ranked.first(), ranked.get(1)) {
+        let _ = write!(ev, "; {}", welch_text(a, b));
+    }
+    let slp = four.iter().find(|v| v.name == "crill-slp");
+    let worst = pos("crill-slp") == Some(3);
+    let below = slp.is_some_and(|v| v.successes < v.runs);
+    let others_full = four
+        .iter()
+        .filter(|v| v.name != "crill-slp")
+        .all(|v| v.successes == v.runs);
+    vec![
+        Claim {
+            claim: MLP_BEST.into(),
+            verdict: holds(best),
+            evidence: ev,
+        },
+        Claim {
+            claim: SRN_SECOND.into(),
+            verdict: holds(pos("crill-srn") == Some(1)),
+            evidence: format!("ranking: {order}"),
+        },
+        Claim {
+            claim: SLP_WORST.into(),
+            verdict: holds(worst && below && others_full),
+            evidence: format!(
+                "SLP last: {worst}; SLP below 100%: {below}; all other variants at 100%: {others_full}; completion: {}",
+                four.iter()
+                    .map(|v| format!("{} {}/{}", v.name, v.successes, v.runs))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        },
+    ]
+}
+
+/// The modality-limited variant `v` usually fails with at most two lights out.
+fn modal_claim(v: &VariantReport) -> Claim {
+    let early = v
+        .ticks
+        .iter()
+        .zip(&v.furthest_light)
+        .filter(|(t, f)| t.is_none() && **f <= 2)
+        .count();
+    let ok = v.success_rate() <= 0.5 && 2 * early > v.runs as usize;
+    Claim {
+        claim: MODAL_FAILS.into(),
+        verdict: holds(ok),
+        evidence: format!(
+            "{}; {} of {} runs failed with at most 2 lights out; stuck on: {}",
+            brief(v),
+            early,
+            v.runs,
+            stuck_text(v)
+        ),
+    }
+}
+
+/// Table 6: MERGe v1 as good as Crill-MLP, ME fails, MERGe v2 faster but less reliable.
+fn merge_claims(r: &Report) -> Vec<Claim> {
     let get = |n: &str| r.variant(n);
     let mut out = Vec::new();
-    match r.experiment.as_str() {
-        "crill" => {
-            let four: Vec<&VariantReport> = ["crill-mlp", "crill-srn", "crill-slp-fb", "crill-slp"]
-                .iter()
-                .filter_map(|n| get(n))
-                .collect();
-            let ranked = rank(&four);
-            let order = ranked
-                .iter()
-                .map(|v| brief(v))
-                .collect::<Vec<_>>()
-                .join(" > ");
-            let all4 = four.len() == 4;
-            let pos = |n: &str| ranked.iter().position(|v| v.name == n);
-            // MLP best
-            out.push(if all4 {
-                let best = pos("crill-mlp") == Some(0);
-                let mut ev = format!("ranking by completion, then mean ticks: {order}");
-                if let (Some(a), Some(b)) = (ranked.first(), ranked.get(1)) {
-                    let _ = write!(ev, "; {}", welch_text(a, b));
-                }
-                Claim {
-                    claim: "MLP modules are best among the Crill variants".into(),
-                    verdict: holds(best),
-                    evidence: ev,
-                }
-            } else {
-                not_tested(
-                    "MLP modules are best among the Crill variants",
-                    "the four module variants",
-                )
-            });
-            out.push(if all4 {
-                Claim {
-                    claim: "SRN modules come second".into(),
-                    verdict: holds(pos("crill-srn") == Some(1)),
-                    evidence: format!("ranking: {order}"),
-                }
-            } else {
-                not_tested("SRN modules come second", "the four module variants")
-            });
-            out.push(if all4 {
-                let slp = get("crill-slp");
-                let worst = pos("crill-slp") == Some(3);
-                let below = slp.is_some_and(|v| v.successes < v.runs);
-                let others_full = four
-                    .iter()
-                    .filter(|v| v.name != "crill-slp")
-                    .all(|v| v.successes == v.runs);
-                Claim {
-                    claim: "SLP modules are worst and the only variant below 100% completion".into(),
-                    verdict: holds(worst && below && others_full),
-                    evidence: format!(
-                        "SLP last: {worst}; SLP below 100%: {below}; all other variants at 100%: {others_full}; completion: {}",
-                        four.iter()
-                            .map(|v| format!("{} {}/{}", v.name, v.successes, v.runs))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                }
-            } else {
-                not_tested(
-                    "SLP modules are worst and the only variant below 100% completion",
-                    "the four module variants",
-                )
-            });
-            out.push(match get("crill-modal") {
-                Some(v) => {
-                    let early = v
-                        .ticks
-                        .iter()
-                        .zip(&v.furthest_light)
-                        .filter(|(t, f)| t.is_none() && **f <= 2)
-                        .count();
-                    let ok = v.success_rate() <= 0.5 && 2 * early > v.runs as usize;
-                    Claim {
-                        claim: "Modality-limited Crill is disastrous: it usually fails, not getting beyond light 2".into(),
-                        verdict: holds(ok),
-                        evidence: format!(
-                            "{}; {} of {} runs failed with at most 2 lights out; stuck on: {}",
-                            brief(v),
-                            early,
-                            v.runs,
-                            stuck_text(v)
-                        ),
-                    }
-                }
-                None => not_tested(
-                    "Modality-limited Crill is disastrous: it usually fails, not getting beyond light 2",
-                    "crill-modal",
+    let (c, v1, v2, me) = (
+        get("crill-mlp"),
+        get("merge-v1"),
+        get("merge-v2"),
+        get("me"),
+    );
+    out.push(match (c, v1) {
+        (Some(c), Some(v1)) => {
+            let close_rate = v1.successes + 1 >= c.successes;
+            let close_mean = match (c.mean_ticks, v1.mean_ticks) {
+                (Some(a), Some(b)) => (b / a - 1.0).abs() <= 0.25,
+                _ => false,
+            };
+            Claim {
+                claim: "MERGe v1 is about as good as Crill-MLP (within one run of its completion, mean ticks within ±25%)".into(),
+                verdict: holds(close_rate && close_mean),
+                evidence: format!(
+                    "{}; {}; ratio of means {}; {}",
+                    brief(c),
+                    brief(v1),
+                    match (c.mean_ticks, v1.mean_ticks) {
+                        (Some(a), Some(b)) => format!("{:.2}", b / a),
+                        _ => "—".into(),
+                    },
+                    welch_text(c, v1)
                 ),
-            });
-            if let (Some(a), Some(b)) = (get("crill-mlp"), get("crill-mlp-figure13")) {
-                out.push(Claim {
-                    claim: format!(
-                        "(Not a thesis claim: the two fig. 13 readings) the default reading `{}` performs at least as well as the other",
-                        a.module_training
-                    ),
-                    verdict: holds(rank(&[a, b]).first().is_some_and(|v| v.name == a.name)),
-                    evidence: format!("{}; {}; {}", brief(a), brief(b), welch_text(a, b)),
-                });
             }
         }
-        "merge" => {
-            let (c, v1, v2, me) = (
-                get("crill-mlp"),
-                get("merge-v1"),
-                get("merge-v2"),
-                get("me"),
-            );
-            out.push(match (c, v1) {
-                (Some(c), Some(v1)) => {
-                    let close_rate = v1.successes + 1 >= c.successes;
-                    let close_mean = match (c.mean_ticks, v1.mean_ticks) {
-                        (Some(a), Some(b)) => (b / a - 1.0).abs() <= 0.25,
-                        _ => false,
-                    };
-                    Claim {
-                        claim: "MERGe v1 is about as good as Crill-MLP (within one run of its completion, mean ticks within ±25%)".into(),
-                        verdict: holds(close_rate && close_mean),
-                        evidence: format!(
-                            "{}; {}; ratio of means {}; {}",
-                            brief(c),
-                            brief(v1),
-                            match (c.mean_ticks, v1.mean_ticks) {
-                                (Some(a), Some(b)) => format!("{:.2}", b / a),
-                                _ => "—".into(),
-                            },
-                            welch_text(c, v1)
-                        ),
-                    }
-                }
-                _ => not_tested("MERGe v1 is about as good as Crill-MLP", "crill-mlp and merge-v1"),
-            });
-            out.push(match me {
-                Some(me) => {
-                    let stuck = stuck_counts(me);
-                    let mode = stuck.first().map(|s| s.0);
-                    let ok = me.success_rate() <= 0.25 && mode == Some(3);
-                    Claim {
-                        claim: "ME fails (thesis: 0% completion), usually around light 3".into(),
-                        verdict: holds(ok),
-                        evidence: format!(
-                            "{}; failed runs stuck on: {}",
-                            brief(me),
-                            stuck_text(me)
-                        ),
-                    }
-                }
-                None => not_tested("ME fails, usually around light 3", "me"),
-            });
-            out.push(match (v1, v2) {
-                (Some(v1), Some(v2)) => {
-                    let faster =
-                        matches!((v2.mean_ticks, v1.mean_ticks), (Some(a), Some(b)) if a < b);
-                    let less = v2.successes < v1.successes;
-                    Claim {
-                        claim: "MERGe v2 is faster than v1 when it succeeds, but less reliable"
-                            .into(),
-                        verdict: holds(faster && less),
-                        evidence: format!(
-                            "{}; {}; faster: {faster}; less reliable: {less}; {}",
-                            brief(v2),
-                            brief(v1),
-                            welch_text(v2, v1)
-                        ),
-                    }
-                }
-                _ => not_tested(
-                    "MERGe v2 is faster when it succeeds but less reliable",
-                    "merge-v1 and merge-v2",
+        _ => not_tested("MERGe v1 is about as good as Crill-MLP", "crill-mlp and merge-v1"),
+    });
+    out.push(match me {
+        Some(me) => {
+            let stuck = stuck_counts(me);
+            let mode = stuck.first().map(|s| s.0);
+            let ok = me.success_rate() <= 0.25 && mode == Some(3);
+            Claim {
+                claim: "ME fails (thesis: 0% completion), usually around light 3".into(),
+                verdict: holds(ok),
+                evidence: format!("{}; failed runs stuck on: {}", brief(me), stuck_text(me)),
+            }
+        }
+        None => not_tested("ME fails, usually around light 3", "me"),
+    });
+    out.push(match (v1, v2) {
+        (Some(v1), Some(v2)) => {
+            let faster = matches!((v2.mean_ticks, v1.mean_ticks), (Some(a), Some(b)) if a < b);
+            let less = v2.successes < v1.successes;
+            Claim {
+                claim: "MERGe v2 is faster than v1 when it succeeds, but less reliable".into(),
+                verdict: holds(faster && less),
+                evidence: format!(
+                    "{}; {}; faster: {faster}; less reliable: {less}; {}",
+                    brief(v2),
+                    brief(v1),
+                    welch_text(v2, v1)
                 ),
+            }
+        }
+        _ => not_tested(
+            "MERGe v2 is faster when it succeeds but less reliable",
+            "merge-v1 and merge-v2",
+        ),
+    });
+    out
+}
+
+/// The 1-D validation: the CRBP robot learns on-line and is punished less over time.
+fn meeden_claims(r: &Report) -> Vec<Claim> {
+    let get = |n: &str| r.variant(n);
+    let mut out = Vec::new();
+    if let (Some(l), Some(b)) = (get("meeden"), get("meeden-no-learning")) {
+        let better = rank(&[l, b]).first().is_some_and(|v| v.name == l.name)
+            && (l.successes > b.successes
+                || matches!((l.mean_ticks, b.mean_ticks), (Some(x), Some(y)) if x < y));
+        out.push(Claim {
+            claim: "The CRBP robot learns the task on-line (meets the criterion more often or sooner than the same net without learning)".into(),
+            verdict: holds(better),
+            evidence: format!("{}; {}", brief(l), brief(b)),
+        });
+    }
+    if let Some(l) = get("meeden") {
+        let c = crate::report::plots::mean_curve(l, r.curve_bucket);
+        if c.len() >= 4 {
+            let k = (c.len() / 4).max(1);
+            let first: f64 = c[..k].iter().map(|p| p.2).sum::<f64>() / k as f64;
+            let last: f64 = c[c.len() - k..].iter().map(|p| p.2).sum::<f64>() / k as f64;
+            out.push(Claim {
+                claim: "Learning reduces punishment (bumping into the track's ends, moving away from the light): the punishment rate falls from the first to the last quarter of the run".into(),
+                verdict: holds(last < first),
+                evidence: format!("mean punishment rate, first quarter {first:.3}/tick, last quarter {last:.3}/tick"),
             });
         }
-        "meeden" => {
-            if let (Some(l), Some(b)) = (get("meeden"), get("meeden-no-learning")) {
-                let better = rank(&[l, b]).first().is_some_and(|v| v.name == l.name)
-                    && (l.successes > b.successes
-                        || matches!((l.mean_ticks, b.mean_ticks), (Some(x), Some(y)) if x < y));
-                out.push(Claim {
-                    claim: "The CRBP robot learns the task on-line (meets the criterion more often or sooner than the same net without learning)".into(),
-                    verdict: holds(better),
-                    evidence: format!("{}; {}", brief(l), brief(b)),
-                });
-            }
-            if let Some(l) = get("meeden") {
-                let c = crate::report::plots::mean_curve(l, r.curve_bucket);
-                if c.len() >= 4 {
-                    let k = (c.len() / 4).max(1);
-                    let first: f64 = c[..k].iter().map(|p| p.2).sum::<f64>() / k as f64;
-                    let last: f64 = c[c.len() - k..].iter().map(|p| p.2).sum::<f64>() / k as f64;
-                    out.push(Claim {
-                        claim: "Learning reduces punishment (bumping into the track's ends, moving away from the light): the punishment rate falls from the first to the last quarter of the run".into(),
-                        verdict: holds(last < first),
-                        evidence: format!("mean punishment rate, first quarter {first:.3}/tick, last quarter {last:.3}/tick"),
-                    });
-                }
-            }
-        }
-        _ => {}
     }
     out
 }
@@ -411,6 +420,18 @@ fn stuck_text(v: &VariantReport) -> String {
 /// The whole `report.md`.
 pub fn report_md(exp: &Experiment, r: &Report) -> String {
     let mut s = String::new();
+    md_heading(&mut s, exp, r);
+    md_results(&mut s, exp, r);
+    md_lights(&mut s, r);
+    md_modules(&mut s, r);
+    md_welch(&mut s, r);
+    md_pictures(&mut s, r);
+    md_claims(&mut s, r);
+    s
+}
+
+/// The title, what ran, the shard note and the command that reproduces it.
+fn md_heading(s: &mut String, exp: &Experiment, r: &Report) {
     let _ = writeln!(s, "# {}\n", exp.title);
     let _ = writeln!(
         s,
@@ -461,8 +482,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
             String::new()
         }
     );
+}
 
-    // results beside the thesis
+/// Our table beside the thesis' rows, the variants' summaries and the caveat on the world.
+fn md_results(s: &mut String, exp: &Experiment, r: &Report) {
     let table = exp.thesis_table.unwrap_or("the thesis");
     let _ = writeln!(s, "## Results beside {table}\n");
     let _ = writeln!(
@@ -524,8 +547,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
          completion, ranking, and the ratio to the world's reference optimum.\n",
         r.world
     );
+}
 
-    // per light
+/// When each light went out and where failed runs got stuck (light-sequence worlds only).
+fn md_lights(s: &mut String, r: &Report) {
     if r.light_count > 0 {
         let _ = writeln!(s, "## Progress through the lights\n");
         let _ = writeln!(
@@ -556,8 +581,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
         }
         let _ = writeln!(s);
     }
+}
 
-    // module usage
+/// Which module / expert drove, and the bumps (controllers with modules only).
+fn md_modules(s: &mut String, r: &Report) {
     if r.variants
         .iter()
         .any(|v| v.module_ticks.iter().any(|m| !m.is_empty()))
@@ -606,8 +633,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
         }
         let _ = writeln!(s);
     }
+}
 
-    // Welch
+/// Welch's t-tests between every pair of variants.
+fn md_welch(s: &mut String, r: &Report) {
     let _ = writeln!(s, "## Welch's t-tests between variants\n");
     let _ = writeln!(
         s,
@@ -646,8 +675,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
         }
     }
     let _ = writeln!(s);
+}
 
-    // pictures
+/// Links to the pictures `write_dir` draws.
+fn md_pictures(s: &mut String, r: &Report) {
     let _ = writeln!(s, "## Pictures\n");
     if r.light_count > 0 {
         let _ = writeln!(s, "![ticks per variant](ticks-boxplot.png)\n");
@@ -662,8 +693,10 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
             );
         }
     }
+}
 
-    // claims
+/// "Reproduction, honestly": every thesis claim judged ([`claims`]).
+fn md_claims(s: &mut String, r: &Report) {
     let cl = claims(r);
     if !cl.is_empty() {
         let _ = writeln!(s, "## Reproduction, honestly\n");
@@ -677,7 +710,6 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
         }
         let _ = writeln!(s);
     }
-    s
 }
 
 /// Writes the `--out` directory (see the module docs); `traces` are the typical

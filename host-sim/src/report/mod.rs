@@ -302,74 +302,10 @@ pub fn merge(parts: &[(String, Report)]) -> Result<Report, String> {
     let Some((first_name, first)) = parts.first() else {
         return Err("merge-results: no reports given".into());
     };
-    let names = |r: &Report| {
-        r.variants
-            .iter()
-            .map(|v| v.name.clone())
-            .collect::<Vec<_>>()
-    };
     let mut seen = Vec::new();
     for (name, r) in parts {
-        let differs = |what: &str, a: String, b: String| {
-            Err(format!(
-                "{name} and {first_name} are not shards of one experiment: {what} differs ({b} vs {a})"
-            ))
-        };
-        if r.experiment != first.experiment {
-            return differs("experiment", first.experiment.clone(), r.experiment.clone());
-        }
-        if r.seed != first.seed {
-            return differs("seed", first.seed.to_string(), r.seed.to_string());
-        }
-        if r.tick_limit != first.tick_limit {
-            return differs(
-                "tick_limit",
-                first.tick_limit.to_string(),
-                r.tick_limit.to_string(),
-            );
-        }
-        if r.world != first.world || r.world_origin != first.world_origin {
-            return differs("world", first.world_origin.clone(), r.world_origin.clone());
-        }
-        if r.runs_per_variant != first.runs_per_variant {
-            return differs(
-                "runs_per_variant",
-                first.runs_per_variant.to_string(),
-                r.runs_per_variant.to_string(),
-            );
-        }
-        if r.transport != first.transport {
-            return differs("transport", first.transport.clone(), r.transport.clone());
-        }
-        if r.goal != first.goal {
-            return differs("goal", first.goal.clone(), r.goal.clone());
-        }
-        if r.overrides != first.overrides {
-            return differs(
-                "overrides",
-                first.overrides.join(" "),
-                r.overrides.join(" "),
-            );
-        }
-        if r.curve_bucket != first.curve_bucket {
-            return differs(
-                "curve_bucket",
-                first.curve_bucket.to_string(),
-                r.curve_bucket.to_string(),
-            );
-        }
-        if names(r) != names(first) {
-            return differs("variants", names(first).join(","), names(r).join(","));
-        }
+        same_experiment(first_name, first, name, r)?;
         let s = r.shard.unwrap_or(ShardInfo { index: 0, count: 1 });
-        let f = first.shard.unwrap_or(ShardInfo { index: 0, count: 1 });
-        if s.count != f.count {
-            return differs(
-                "shard count",
-                format!("/{}", f.count),
-                format!("/{}", s.count),
-            );
-        }
         if seen.contains(&s.index) {
             return Err(format!("{name}: shard {}/{} given twice", s.index, s.count));
         }
@@ -386,50 +322,149 @@ pub fn merge(parts: &[(String, Report)]) -> Result<Report, String> {
             missing.join(", ")
         ));
     }
-    let mut variants = Vec::new();
-    for (vi, v0) in first.variants.iter().enumerate() {
-        let mut recs = Vec::new();
-        for (name, r) in parts {
-            let v = &r.variants[vi];
-            if v.controller != v0.controller
-                || v.module_training != v0.module_training
-                || v.gate_rule != v0.gate_rule
-            {
-                return Err(format!(
-                    "{name}: variant {} has another configuration than in {first_name}",
-                    v.name
-                ));
-            }
-            recs.extend(v.records().map_err(|e| format!("{name}: {e}"))?);
-        }
-        let mut idx: Vec<u32> = recs.iter().map(|r| r.index).collect();
-        idx.sort_unstable();
-        idx.dedup();
-        if idx.len() != recs.len() {
-            return Err(format!(
-                "variant {}: a run appears in more than one shard",
-                v0.name
-            ));
-        }
-        if recs.len() != first.runs_per_variant as usize {
-            return Err(format!(
-                "variant {}: {} of {} runs present after merging",
-                v0.name,
-                recs.len(),
-                first.runs_per_variant
-            ));
-        }
-        variants.push(VariantReport::build(
-            v0.name.clone(),
-            v0.controller.clone(),
-            v0.module_training.clone(),
-            v0.gate_rule.clone(),
-            recs,
-        ));
-    }
+    let variants = (0..first.variants.len())
+        .map(|vi| merge_variant(parts, vi))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(Report {
         shard: None,
         variants,
         ..first.clone()
     })
+}
+
+/// Whether report `r` (file `name`) is a shard of the same experiment as `first`:
+/// the same settings, variants and shard count.
+fn same_experiment(first_name: &str, first: &Report, name: &str, r: &Report) -> Result<(), String> {
+    let differs = |what: &str, a: String, b: String| {
+        Err(format!(
+            "{name} and {first_name} are not shards of one experiment: {what} differs ({b} vs {a})"
+        ))
+    };
+    let names = |r: &Report| {
+        r.variants
+            .iter()
+            .map(|v| v.name.clone())
+            .collect::<Vec<_>>()
+    };
+    let s = r.shard.unwrap_or(ShardInfo { index: 0, count: 1 });
+    let f = first.shard.unwrap_or(ShardInfo { index: 0, count: 1 });
+    // (what, same, first's, this one's)
+    let checks = [
+        (
+            "experiment",
+            r.experiment == first.experiment,
+            first.experiment.clone(),
+            r.experiment.clone(),
+        ),
+        (
+            "seed",
+            r.seed == first.seed,
+            first.seed.to_string(),
+            r.seed.to_string(),
+        ),
+        (
+            "tick_limit",
+            r.tick_limit == first.tick_limit,
+            first.tick_limit.to_string(),
+            r.tick_limit.to_string(),
+        ),
+        (
+            "world",
+            r.world == first.world && r.world_origin == first.world_origin,
+            first.world_origin.clone(),
+            r.world_origin.clone(),
+        ),
+        (
+            "runs_per_variant",
+            r.runs_per_variant == first.runs_per_variant,
+            first.runs_per_variant.to_string(),
+            r.runs_per_variant.to_string(),
+        ),
+        (
+            "transport",
+            r.transport == first.transport,
+            first.transport.clone(),
+            r.transport.clone(),
+        ),
+        (
+            "goal",
+            r.goal == first.goal,
+            first.goal.clone(),
+            r.goal.clone(),
+        ),
+        (
+            "overrides",
+            r.overrides == first.overrides,
+            first.overrides.join(" "),
+            r.overrides.join(" "),
+        ),
+        (
+            "curve_bucket",
+            r.curve_bucket == first.curve_bucket,
+            first.curve_bucket.to_string(),
+            r.curve_bucket.to_string(),
+        ),
+        (
+            "variants",
+            names(r) == names(first),
+            names(first).join(","),
+            names(r).join(","),
+        ),
+        (
+            "shard count",
+            s.count == f.count,
+            format!("/{}", f.count),
+            format!("/{}", s.count),
+        ),
+    ];
+    for (what, same, a, b) in checks {
+        if !same {
+            return differs(what, a, b);
+        }
+    }
+    Ok(())
+}
+
+/// Variant `vi` joined over all shards, its runs in index order.
+fn merge_variant(parts: &[(String, Report)], vi: usize) -> Result<VariantReport, String> {
+    let (first_name, first) = &parts[0];
+    let v0 = &first.variants[vi];
+    let mut recs = Vec::new();
+    for (name, r) in parts {
+        let v = &r.variants[vi];
+        if v.controller != v0.controller
+            || v.module_training != v0.module_training
+            || v.gate_rule != v0.gate_rule
+        {
+            return Err(format!(
+                "{name}: variant {} has another configuration than in {first_name}",
+                v.name
+            ));
+        }
+        recs.extend(v.records().map_err(|e| format!("{name}: {e}"))?);
+    }
+    let mut idx: Vec<u32> = recs.iter().map(|r| r.index).collect();
+    idx.sort_unstable();
+    idx.dedup();
+    if idx.len() != recs.len() {
+        return Err(format!(
+            "variant {}: a run appears in more than one shard",
+            v0.name
+        ));
+    }
+    if recs.len() != first.runs_per_variant as usize {
+        return Err(format!(
+            "variant {}: {} of {} runs present after merging",
+            v0.name,
+            recs.len(),
+            first.runs_per_variant
+        ));
+    }
+    Ok(VariantReport::build(
+        v0.name.clone(),
+        v0.controller.clone(),
+        v0.module_training.clone(),
+        v0.gate_rule.clone(),
+        recs,
+    ))
 }

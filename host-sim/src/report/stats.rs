@@ -12,7 +12,7 @@
 //! bit for bit. Functions return `None` where a statistic is undefined (too few
 //! samples, zero variance in both groups, non-finite input) instead of a NaN.
 
-use statrs::distribution::{Binomial, DiscreteCDF, StudentsT, ContinuousCDF};
+use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, StudentsT};
 
 /// Arithmetic mean; `None` for an empty slice or a non-finite result.
 pub fn mean(xs: &[f64]) -> Option<f64> {
@@ -159,15 +159,27 @@ mod tests {
     #[test]
     fn binomial_tail_of_known_counts() {
         // P(X ≥ 8), X ~ B(10, ½) = (45 + 10 + 1) / 1024
-        assert!(close(binomial_at_least(8, 10, 0.5).unwrap(), 56.0 / 1024.0, 1e-14));
+        assert!(close(
+            binomial_at_least(8, 10, 0.5).unwrap(),
+            56.0 / 1024.0,
+            1e-14
+        ));
         // P(X ≥ 1), X ~ B(5, ½) = 1 − 1/32
-        assert!(close(binomial_at_least(1, 5, 0.5).unwrap(), 31.0 / 32.0, 1e-14));
+        assert!(close(
+            binomial_at_least(1, 5, 0.5).unwrap(),
+            31.0 / 32.0,
+            1e-14
+        ));
         // P(X ≥ 3), X ~ B(4, 0.3) = 4·0.3³·0.7 + 0.3⁴
         let want = 4.0 * 0.3f64.powi(3) * 0.7 + 0.3f64.powi(4);
         assert!(close(binomial_at_least(3, 4, 0.3).unwrap(), want, 1e-14));
         assert_eq!(binomial_at_least(0, 7, 0.5), Some(1.0));
         assert_eq!(binomial_at_least(8, 7, 0.5), Some(0.0));
-        assert_eq!(binomial_at_least(7, 7, 0.5), Some(1.0 / 128.0));
+        assert!(close(
+            binomial_at_least(7, 7, 0.5).unwrap(),
+            1.0 / 128.0,
+            1e-14
+        ));
         assert_eq!(binomial_at_least(1, 7, 1.5), None);
     }
 
