@@ -1,5 +1,6 @@
 //! The thesis' studies as reproducible experiments: [`crill`] (table 2), [`merge`]
-//! (table 6) and [`meeden`] (the 1-D validation), on one shared runner.
+//! (table 6) and [`meeden`] (the 1-D validation), on the one runner
+//! ([`crate::runner`], which the delayed studies use too).
 //!
 //! An [`Experiment`] is a list of [`Variant`]s (a controller kind plus its
 //! configuration), a default world, a success [`Goal`] and the thesis' numbers to
@@ -7,14 +8,15 @@
 //!
 //! - **Numbering.** Runs are numbered globally over the selected variants in the
 //!   experiment's order: run `r` of the variant at position `v` has global index
-//!   `v · runs + r`. `--shard i/n` takes the runs whose global index `% n == i`.
+//!   `v · runs + r` ([`crate::runner::shard_runs`]). `--shard i/n` takes the runs whose
+//!   global index `% n == i`.
 //! - **Seeds.** Each run's seed is derived from (`--seed`, variant name, run index)
 //!   only ([`run_seed`]), so a run's result does not depend on `--jobs`, on the shard
 //!   split, or on which other variants were selected; the same variant name gets the
 //!   same runs in every experiment (table 6's Crill-MLP row is table 2's).
-//! - **Parallelism.** `--jobs J` std threads take runs from a shared counter; each run
-//!   opens its own transport; results are stored by index, so the report is the same
-//!   whatever the interleaving.
+//! - **Parallelism.** [`crate::runner::par_map`] runs them on `--jobs J` threads, one
+//!   run per task; each run opens its own transport; results come back in run order,
+//!   so the report is the same whatever the interleaving.
 //! - **Tick limit.** `--tick-limit` (default: the world's `max_ticks`, else 10,000) is
 //!   the one authority: the world's own `max_ticks` is lifted so a larger limit is
 //!   honoured.

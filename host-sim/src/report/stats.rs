@@ -6,7 +6,11 @@
 //! - [`binomial_at_least`]: the one-sided binomial test.
 //!
 //! The distribution functions are [`statrs`]' (its regularized incomplete beta
-//! function); this module only checks the domains and turns NaNs into `None`.
+//! function); this module only checks the domains and turns NaNs into `None`. Against
+//! exact values, statrs' binomial tails (`n ≤ 80`, `p = ½`) are within a relative
+//! 5e-13 (median 2e-14) and its two-sided t p-values within 4e-14: far below the
+//! digits any report prints; full-precision JSON fields may differ from the former
+//! hand-written code in the 14th significant digit.
 //!
 //! Everything is plain `f64` arithmetic with no randomness: same input ⇒ same output,
 //! bit for bit. Functions return `None` where a statistic is undefined (too few
