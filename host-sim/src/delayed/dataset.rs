@@ -520,6 +520,10 @@ impl Place<'_> {
     /// The line's JSON as a `T`; a failure names the field at fault by its path
     /// (`robot.range[2]`, `motor`).
     fn read<'de, T: Deserialize<'de>>(&self, text: &'de str) -> Result<T, DatasetError> {
+        // every line is an object (serde would also take a struct from an array)
+        if !text.trim_start().starts_with('{') {
+            return Err(self.invalid("", "not a JSON object"));
+        }
         let mut de = serde_json::Deserializer::from_str(text);
         let v = serde_path_to_error::deserialize(&mut de)
             .map_err(|e| self.json_error(&e.path().to_string(), e.inner()))?;
@@ -538,17 +542,19 @@ impl Place<'_> {
             );
         }
         let path = if path == "." { "" } else { path };
-        // serde names a missing or unknown field in its message, at its object's path
+        // serde names a missing or unknown field in its message
         let named = ["missing field `", "unknown field `"]
             .iter()
             .find_map(|p| what.strip_prefix(p))
             .and_then(|rest| rest.split('`').next());
-        match (named, path) {
-            (Some(f), "") => self.invalid(f, what),
-            (Some(f), p) => self.invalid(&format!("{p}.{f}"), what),
-            (None, "") => self.invalid("", format!("not a JSON object ({what})")),
-            (None, p) => self.invalid(p, what),
-        }
+        // a missing field's path is its object's, an unknown field's its own
+        let field = match named {
+            Some(f) if path.is_empty() => f.to_string(),
+            Some(f) if path == f || path.ends_with(&format!(".{f}")) => path.to_string(),
+            Some(f) => format!("{path}.{f}"),
+            None => path.to_string(),
+        };
+        self.invalid(&field, what)
     }
 }
 
@@ -927,5 +933,85 @@ impl Recorder {
             ds.sequences.push(s.clone());
         }
         ds.save(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = r#"{"format":"crill-delayed-dataset","version":1,"world":"w","robot":{"kind":"relative","range":[10.0,-10.0],"light":[0.0]}}"#;
+    const SEQ: &str = r#"{"sequence":0,"frames":1,"turn":"left"}"#;
+    const FRAME: &str = r#"{"t":0,"range":[0.5,1.0],"light":[0.25],"motor":1}"#;
+
+    /// (line, field, message) of parsing `lines`.
+    fn err(lines: &[&str]) -> (usize, String, String) {
+        match Dataset::parse(&lines.join("\n"), "x").unwrap_err() {
+            DatasetError::Invalid {
+                line,
+                field,
+                message,
+                ..
+            } => (line, field, message),
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn a_small_file_parses() {
+        let ds = Dataset::parse(&[HEADER, SEQ, FRAME].join("\n"), "x").unwrap();
+        assert_eq!(ds.header.robot.range, vec![10.0, -10.0]);
+        assert_eq!(ds.header.origin, "");
+        let s = &ds.sequences[0];
+        assert_eq!((s.turn, s.label.as_str()), (Some(TurnDir::Left), ""));
+        assert_eq!(s.frames[0].readings.range.as_slice(), &[0.5, 1.0]);
+        assert_eq!(s.frames[0].motor, 1);
+    }
+
+    #[test]
+    fn wrong_types_name_the_field_by_its_path() {
+        let h = HEADER.replace("[10.0,-10.0]", r#"[10.0,"x"]"#);
+        let (line, field, msg) = err(&[&h]);
+        assert_eq!((line, field.as_str()), (1, "robot.range[1]"));
+        assert!(msg.contains("expected f64"), "{msg}");
+        let (line, field, _) = err(&[HEADER, &SEQ.replace("\"left\"", "\"up\"")]);
+        assert_eq!((line, field.as_str()), (2, "turn"));
+        let (line, field, _) = err(&[HEADER, SEQ, &FRAME.replace("\"motor\":1", "\"motor\":-1")]);
+        assert_eq!((line, field.as_str()), (3, "motor"));
+        let (line, field, _) = err(&[HEADER, SEQ, &FRAME.replace("[0.25]", "[true]")]);
+        assert_eq!((line, field.as_str()), (3, "light[0]"));
+    }
+
+    #[test]
+    fn missing_and_unknown_fields_are_named() {
+        let h = HEADER.replace(r#""kind":"relative","#, "");
+        let (line, field, msg) = err(&[&h]);
+        assert_eq!((line, field.as_str()), (1, "robot.kind"));
+        assert!(msg.contains("missing"), "{msg}");
+        let h = HEADER.replace(r#""version":1,"#, "");
+        assert_eq!(err(&[&h]).1, "version");
+        let (line, field, _) = err(&[HEADER, r#"{"sequence":0}"#]);
+        assert_eq!((line, field.as_str()), (2, "frames"));
+        let f = FRAME.replace("\"motor\":1", "\"motor\":1,\"speed\":3");
+        let (line, field, msg) = err(&[HEADER, SEQ, &f]);
+        assert_eq!((line, field.as_str()), (3, "speed"));
+        assert!(msg.contains("unknown field"), "{msg}");
+    }
+
+    #[test]
+    fn lines_of_the_wrong_kind_are_refused() {
+        let (line, field, _) = err(&[HEADER, FRAME]);
+        assert_eq!((line, field.as_str()), (2, "t"));
+        let two = SEQ.replace("\"frames\":1", "\"frames\":2");
+        let (line, field, msg) = err(&[HEADER, &two, FRAME, SEQ]);
+        assert_eq!((line, field.as_str()), (4, "sequence"));
+        assert!(msg.contains("line 2"), "{msg}");
+        let (line, _, msg) = err(&[HEADER, "[1,2]"]);
+        assert_eq!(line, 2);
+        assert!(msg.contains("not a JSON object"), "{msg}");
+        let (_, _, msg) = err(&[HEADER, r#"{"t":0} trailing"#]);
+        assert!(msg.contains("not valid JSON"), "{msg}");
+        let (line, field, _) = err(&[r#"{"format":"other","version":1}"#]);
+        assert_eq!((line, field.as_str()), (1, "format"));
     }
 }
