@@ -168,7 +168,9 @@ fn cli_runs_a_tiny_study_and_refuses_what_does_not_apply() {
     assert_eq!(v["points"][0]["net"], "sdm");
     assert!(v["points"][0]["gain"].is_null());
     for bad in [
-        vec!["experiment", "delayed-1", "--shard", "0/2"],
+        // a shard writes only its JSON: --out is refused (before anything runs)
+        vec!["experiment", "delayed-1", "--shard", "0/2", "--out", "x"],
+        vec!["experiment", "delayed-1", "--world", "arena"],
         vec!["experiment", "delayed-1", "--variants", "lstm"],
         vec!["experiment", "delayed-1", "--delays", "x"],
     ] {

@@ -4,7 +4,10 @@
 //! Shared options used: `--seed`, `--jobs`, `--out`, `--json` (`-` = stdout),
 //! `--quiet`, `--tick-limit` (per test), `--transport` (inproc, shm, pipe, pty, serial:PATH) and `--variants`
 //! (the nets: `esrn`, `hybrid`, `sdm`, `narx`). `--runs` does not apply (use
-//! `--seeds`); `--shard`, `--world`, `--set` and `--checkpoint-every` are refused.
+//! `--seeds`); `--world`, `--set` and `--checkpoint-every` are refused. `--shard i/n`
+//! runs the jobs whose global number `% n == i` and writes only `--json` (a shard's
+//! JSON, [`crate::delayed::shards`]); `host-sim merge-results` joins the shards into the
+//! unsharded run's report ([`run_merge`]).
 
 use std::path::PathBuf;
 
@@ -12,9 +15,11 @@ use crate::delayed::experiment::{
     BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport,
 };
 use crate::delayed::train::{Phase2Start, Recipe, TrainConfig, Training};
+use crate::delayed::shards::{self, ShardReport};
 use crate::delayed::{report, study1, study2};
+use crate::runner::Shard;
 
-use super::ExperimentArgs;
+use super::{ExperimentArgs, MergeArgs};
 
 /// The experiment names this module serves.
 pub const NAMES: [&str; 2] = [study1::NAME, study2::NAME];
@@ -189,8 +194,12 @@ fn usage(s: String) -> DelayedError {
 
 /// The shared experiment options the delayed studies refuse.
 fn refuse_inapplicable(args: &ExperimentArgs) -> Result<(), DelayedError> {
-    if args.shard.is_some() {
-        return Err(usage(format!("{}: --shard does not apply", args.name)));
+    if args.shard.is_some() && args.out.is_some() {
+        return Err(usage(format!(
+            "{}: --shard writes only --json; join the shards with `host-sim merge-results \
+             … --out DIR` for the report",
+            args.name
+        )));
     }
     if args.world.is_some() {
         return Err(usage(format!(
@@ -306,6 +315,9 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
                 .map_err(|e| DelayedError::Usage(e.to_string()))?,
         );
     }
+    if let Some(shard) = args.shard {
+        return run_shard_cli(args, &s, shard);
+    }
     let t0 = std::time::Instant::now();
     let report = run_study(&args.name, &s)?;
     let secs = t0.elapsed().as_secs_f64();
@@ -336,6 +348,82 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
             s.jobs,
             s.path.name()
         );
+    }
+    Ok(())
+}
+
+/// `--shard i/n`: runs the shard's jobs, writes its JSON (`--json`) and prints the
+/// table of its own points.
+fn run_shard_cli(args: &ExperimentArgs, s: &Settings, shard: Shard) -> Result<(), DelayedError> {
+    let t0 = std::time::Instant::now();
+    let part = run_study_shard(&args.name, s, shard)?;
+    let secs = t0.elapsed().as_secs_f64();
+    if let Some(j) = &args.json {
+        part.write_json(j)?;
+    }
+    if args.json.as_deref() != Some("-") {
+        println!(
+            "shard {shard}: {} of {} jobs (points count only these; join the shards with \
+             merge-results)",
+            part.jobs.len(),
+            shards::job_count(&args.name, &part.report.settings)?
+        );
+        print!("{}", report::summary_table(&part.report));
+    }
+    if !args.quiet {
+        eprintln!(
+            "{} shard {shard}: {} nets trained and {} tests in {secs:.1} s ({} jobs, {})",
+            part.report.experiment,
+            part.jobs.len(),
+            part.report.points.iter().map(|p| p.tests).sum::<u32>(),
+            s.jobs,
+            s.path.name()
+        );
+    }
+    Ok(())
+}
+
+/// Runs shard `shard` of study `name` (`delayed-1` / `delayed-2`) with `s`.
+///
+/// # Errors
+/// As [`study1::run_shard`] / [`study2::run_shard`].
+pub fn run_study_shard(
+    name: &str,
+    s: &Settings,
+    shard: Shard,
+) -> Result<ShardReport, DelayedError> {
+    match name {
+        study1::NAME => study1::run_shard(s, shard),
+        study2::NAME => study2::run_shard(s, shard),
+        _ => Err(DelayedError::Usage(format!("unknown experiment {name}"))),
+    }
+}
+
+/// `host-sim merge-results` on delayed-study shards: joins them ([`shards::merge`])
+/// and writes what the unsharded run writes: `--json`, `--out` (the report's files;
+/// report.md says it was joined instead of the run time) and the table on stdout.
+///
+/// # Errors
+/// Unreadable or mismatched shards, or outputs that cannot be written.
+pub fn run_merge(args: &MergeArgs) -> Result<(), DelayedError> {
+    let mut parts = Vec::new();
+    for f in &args.files {
+        let r = ShardReport::read(f).map_err(DelayedError::Usage)?;
+        parts.push((f.display().to_string(), r));
+    }
+    let report = shards::merge(&parts).map_err(DelayedError::Usage)?;
+    if let Some(j) = &args.json {
+        report.write_json(j)?;
+    }
+    if let Some(dir) = &args.out {
+        let s = Settings::from_record(report.seed, &report.settings);
+        report::write_dir_timed(&report, &s, dir, None)?;
+    }
+    if args.json.as_deref() != Some("-") {
+        print!("{}", report::summary_table(&report));
+        if let Some(dir) = &args.out {
+            println!("wrote {}", dir.join("report.md").display());
+        }
     }
     Ok(())
 }

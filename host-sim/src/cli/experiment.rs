@@ -95,11 +95,20 @@ pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// Runs `host-sim merge-results`.
+/// Runs `host-sim merge-results` (shards of a delayed study go to
+/// [`super::delayed::run_merge`]).
 ///
 /// # Errors
 /// Unreadable or mismatched reports, or outputs that cannot be written.
 pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
+    // Shards of a delayed study (detected from the first file's `experiment`).
+    if args
+        .files
+        .first()
+        .is_some_and(|f| crate::delayed::shards::is_delayed_report(f))
+    {
+        return super::delayed::run_merge(args).map_err(|e| ExperimentError::Usage(e.to_string()));
+    }
     let mut parts = Vec::new();
     for f in &args.files {
         let r = crate::report::json::read(f).map_err(ExperimentError::Usage)?;

@@ -205,8 +205,9 @@ impl Default for TestSpec {
     }
 }
 
-/// What one test did.
-#[derive(Clone, Debug, PartialEq)]
+/// What one test did. A shard's JSON carries it (without the trajectory) so that
+/// `merge-results` can re-aggregate ([`super::shards`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TestOutcome {
     /// The world.
     pub world: String,
@@ -233,7 +234,8 @@ pub struct TestOutcome {
     pub ticks: u64,
     /// Blocked moves.
     pub bumps: u32,
-    /// The trajectory, if asked for.
+    /// The trajectory, if asked for (not serialised).
+    #[serde(skip)]
     pub trace: Option<Trace>,
 }
 

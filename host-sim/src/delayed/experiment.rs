@@ -9,6 +9,10 @@
 //! so a job's result depends on nothing else (not on `--jobs`, not on the other points
 //! selected). Jobs run with [`crate::runner::par_map`] on `--jobs` threads; results come
 //! back in job order, so the report is identical whatever the interleaving.
+//!
+//! Jobs are numbered globally in a fixed order (study 1: net, delay, seed index; study
+//! 2: net, seed index), so `--shard i/n` takes the jobs whose number `% n == i`
+//! ([`crate::runner::shard_runs`]); [`super::shards`] joins the shards again.
 
 use std::io::Write;
 
@@ -874,6 +878,32 @@ impl Settings {
             tick_limit: self.tick_limit,
             judge_steps: self.judge_steps,
             path: self.path.name().to_string(),
+        }
+    }
+
+    /// The settings a report's record stands for (to write a merged report's files):
+    /// one worker, no progress bar; `path` from its name (an unknown name reads as
+    /// `inproc`; the report's example runs are in-process anyway).
+    pub fn from_record(seed: u64, r: &SettingsRecord) -> Settings {
+        Settings {
+            seed,
+            jobs: 1,
+            progress: false,
+            seeds: r.seeds,
+            nets: r.nets.clone(),
+            delays: r.delays.clone(),
+            laterals: r.laterals.clone(),
+            train_laterals: r.train_laterals.clone(),
+            train_delay: r.train_delay.unwrap_or(Settings::study1().train_delay),
+            recipe: r.recipe,
+            train: r.train,
+            tick_limit: r.tick_limit,
+            judge_steps: r.judge_steps,
+            path: if r.path == "direct" {
+                BoardPath::Direct
+            } else {
+                BoardPath::Link(r.path.parse().unwrap_or(TransportKind::InProc))
+            },
         }
     }
 

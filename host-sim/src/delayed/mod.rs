@@ -9,6 +9,7 @@ pub mod closed_loop;
 pub mod dataset;
 pub mod experiment;
 pub mod report;
+pub mod shards;
 pub mod study1;
 pub mod study2;
 pub mod task;

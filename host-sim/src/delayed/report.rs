@@ -149,8 +149,14 @@ fn sum<'a>(ps: impl Iterator<Item = &'a Point>, f: impl Fn(&Point) -> u32) -> u3
     ps.map(f).sum()
 }
 
-/// The Markdown report (see the module docs).
+/// The Markdown report (see the module docs) of a run that took `secs` seconds.
 pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
+    report_md_timed(r, s, Some(secs))
+}
+
+/// The Markdown report; `secs`: the run time, `None` for a report joined from shards
+/// by `merge-results` (its one line that differs from the unsharded run's).
+pub fn report_md_timed(r: &StudyReport, s: &Settings, secs: Option<f64>) -> String {
     let mut m = String::new();
     let st = &r.settings;
     let study1 = r.experiment == study1::NAME;
@@ -171,7 +177,7 @@ pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
          (≤ {} epochs), phase 2 lr {} momentum {} (≤ {} epochs, start: {:?}), decision-frame \
          weight {}, weights ±{}, no bias; \
          controllers reached {}; verdict = direction of the first net {}×45° turn within {} \
-         ticks. Run time {secs:.1} s with {} job(s).\n",
+         ticks.\n",
         r.seed,
         st.seeds,
         if study1 { "point" } else { "net" },
@@ -196,8 +202,18 @@ pub fn report_md(r: &StudyReport, s: &Settings, secs: f64) -> String {
         },
         st.judge_steps,
         st.tick_limit,
-        s.jobs,
     );
+    match secs {
+        Some(secs) => {
+            let _ = writeln!(m, "Run time {secs:.1} s with {} job(s).\n", s.jobs);
+        }
+        None => {
+            let _ = writeln!(
+                m,
+                "Joined from shards with `merge-results` (run times: the shards' own).\n"
+            );
+        }
+    }
     let _ = writeln!(
         m,
         "Score = 2 × (fraction of tests whose U-turn went the right way) − 1; chance = 0; \
@@ -756,6 +772,20 @@ fn io(path: &Path) -> impl Fn(String) -> DelayedError + '_ {
 /// # Errors
 /// A file that cannot be written, or an example run that fails.
 pub fn write_dir(r: &StudyReport, s: &Settings, dir: &Path, secs: f64) -> Result<(), DelayedError> {
+    write_dir_timed(r, s, dir, Some(secs))
+}
+
+/// [`write_dir`] with the run time `secs` (`None`: a report joined from shards,
+/// [`report_md_timed`]).
+///
+/// # Errors
+/// As [`write_dir`].
+pub fn write_dir_timed(
+    r: &StudyReport,
+    s: &Settings,
+    dir: &Path,
+    secs: Option<f64>,
+) -> Result<(), DelayedError> {
     std::fs::create_dir_all(dir).map_err(|e| io(dir)(e.to_string()))?;
     let write = |name: &str, bytes: &[u8]| {
         let p = dir.join(name);
@@ -795,7 +825,7 @@ pub fn write_dir(r: &StudyReport, s: &Settings, dir: &Path, secs: f64) -> Result
         write("study2-esrn-gains.png", &png)?;
     }
     examples(r, s, dir)?;
-    let mut md = report_md(r, s, secs);
+    let mut md = report_md_timed(r, s, secs);
     if !study1 && keys(r).iter().filter(|(n, _)| n == "esrn").count() > 1 {
         md.push_str("\n![enhanced SRN by gain](study2-esrn-gains.png)\n");
     }

@@ -12,11 +12,13 @@
 use super::closed_loop::TestSpec;
 use super::experiment::{
     BoardPath, DelayedError, JobInput, JobOutput, NetName, NetSpec, PointAcc, Settings,
-    StudyReport, depths, job_seed, progress, run_job,
+    SettingsRecord, StudyReport, depths, job_seed, progress, run_job,
 };
+use super::shards::{JobRecord, ShardReport};
 use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
 use super::train::{Sequences, samples};
+use crate::runner::{Shard, shard_runs};
 use firmware::controllers::delayed::{
     DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY1_INPUTS,
 };
@@ -99,33 +101,56 @@ pub fn phase1_spec(s: &Settings, delay: u32) -> TestSpec {
 /// # Errors
 /// Bad settings, a failed demonstration or a test that could not run.
 pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
+    let jobs = run_jobs(s, Shard::WHOLE)?;
+    aggregate(s.seed, &s.record(false), &jobs)
+}
+
+/// Runs shard `shard` of study 1: its jobs only ([`super::shards`]).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_shard(s: &Settings, shard: Shard) -> Result<ShardReport, DelayedError> {
+    let jobs = run_jobs(s, shard)?;
+    let report = aggregate(s.seed, &s.record(false), &jobs)?;
+    Ok(ShardReport::new(report, shard, jobs))
+}
+
+/// Runs the jobs of `shard`, by number: job `(net, delay, seed index)` is number
+/// `(net · delays + delay) · seeds + seed index`.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_jobs(s: &Settings, shard: Shard) -> Result<Vec<JobRecord>, DelayedError> {
     s.check()?;
     let tasks = DelayedTask::pair(Study::One);
-    let mut sets = Vec::with_capacity(s.delays.len());
-    for &d in &s.delays {
-        sets.push(training_sets(
-            &tasks,
-            d,
-            &s.train_laterals,
-            s.train.lo,
-            s.train.hi,
-        )?);
+    let nd = s.delays.len();
+    // (net · delays + delay, seed index)
+    let jobs = shard_runs(s.nets.len() * nd, s.seeds, shard);
+    // The training sets of the delays this shard's jobs train on.
+    let mut sets = Vec::with_capacity(nd);
+    for (di, &d) in s.delays.iter().enumerate() {
+        sets.push(if jobs.iter().any(|(g, _)| g % nd == di) {
+            Some(training_sets(
+                &tasks,
+                d,
+                &s.train_laterals,
+                s.train.lo,
+                s.train.hi,
+            )?)
+        } else {
+            None
+        });
     }
     let tests: Vec<Vec<TestSpec>> = s.delays.iter().map(|d| test_specs(s, *d)).collect();
-    // (net spec, delay index, seed index)
-    let mut jobs = Vec::new();
-    for si in 0..s.nets.len() {
-        for di in 0..s.delays.len() {
-            for k in 0..s.seeds {
-                jobs.push((si, di, k));
-            }
-        }
-    }
-    let outs = crate::runner::par_map(&jobs, s.jobs, progress(s, NAME), |&(si, di, k)| {
+    let outs = crate::runner::par_map(&jobs, s.jobs, progress(s, NAME), |&(g, k)| {
+        let (si, di) = (g / nd, g % nd);
         let spec = &s.nets[si];
+        let set = sets[di]
+            .as_ref()
+            .ok_or_else(|| DelayedError::Usage("training set missing".into()))?;
         let input = JobInput {
             tasks: &tasks,
-            sets: [&sets[di][0], &sets[di][1]],
+            sets: [&set[0], &set[1]],
             config: spec.config(s.train.init_weight),
             seed: job_seed(s.seed, NAME, spec, s.delays[di], k),
             train: &s.train,
@@ -135,28 +160,60 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
         };
         dispatch(spec.net, &input)
     })?;
-    let mut accs: Vec<PointAcc> = vec![PointAcc::default(); s.nets.len() * s.delays.len()];
-    for (&(si, di, k), out) in jobs.iter().zip(outs) {
-        let acc = &mut accs[si * s.delays.len() + di];
-        for (spec, pair) in tests[di].iter().zip(out.tests) {
-            acc.tests.push((k, spec.lateral, pair));
+    Ok(jobs
+        .iter()
+        .zip(outs)
+        .map(|(&(g, k), out)| JobRecord::new(g as u64 * u64::from(s.seeds) + u64::from(k), out))
+        .collect())
+}
+
+/// The report of study 1 from the jobs `jobs` (in number order) under seed `seed` and
+/// settings `rec`: every point counts the jobs given (all of them: the study's report).
+///
+/// # Errors
+/// [`DelayedError::Usage`] for a job that does not fit the settings.
+pub fn aggregate(
+    seed: u64,
+    rec: &SettingsRecord,
+    jobs: &[JobRecord],
+) -> Result<StudyReport, DelayedError> {
+    let tasks = DelayedTask::pair(Study::One);
+    let nd = rec.delays.len();
+    let seeds = u64::from(rec.seeds.max(1));
+    let mut accs: Vec<PointAcc> = vec![PointAcc::default(); rec.nets.len() * nd];
+    for j in jobs {
+        let k = (j.job % seeds) as u32;
+        let acc = usize::try_from(j.job / seeds)
+            .ok()
+            .and_then(|g| accs.get_mut(g))
+            .ok_or_else(|| {
+                DelayedError::Usage(format!("job {} is not a job of these settings", j.job))
+            })?;
+        if j.tests.len() != rec.laterals.len() {
+            return Err(DelayedError::Usage(format!(
+                "job {}: {} tests, expected {} (one per lateral)",
+                j.job,
+                j.tests.len(),
+                rec.laterals.len()
+            )));
         }
-        acc.phase1.extend(out.phase1);
-        let e = out.phase2_report.end;
-        acc.train_wrong
-            .push(e.wrong_frames as f64 / e.frames.max(1) as f64);
+        for (l, pair) in rec.laterals.iter().zip(&j.tests) {
+            acc.tests.push((k, *l, pair.clone()));
+        }
+        acc.phase1.extend(j.phase1.iter().cloned());
+        acc.train_wrong.push(j.train_wrong());
     }
     let mut points = Vec::new();
-    for (si, spec) in s.nets.iter().enumerate() {
-        for (di, &d) in s.delays.iter().enumerate() {
-            points.push(accs[si * s.delays.len() + di].point(spec, d, &tasks));
+    for (si, spec) in rec.nets.iter().enumerate() {
+        for (di, &d) in rec.delays.iter().enumerate() {
+            points.push(accs[si * nd + di].point(spec, d, &tasks));
         }
     }
     let depth = depths(&points);
     Ok(StudyReport {
         experiment: NAME.to_string(),
-        seed: s.seed,
-        settings: s.record(false),
+        seed,
+        settings: rec.clone(),
         points,
         depth,
     })

@@ -10,11 +10,13 @@
 use super::closed_loop::TestSpec;
 use super::experiment::{
     BoardPath, DelayedError, JobInput, JobOutput, NetName, NetSpec, PointAcc, Settings,
-    StudyReport, job_seed, progress, run_job,
+    SettingsRecord, StudyReport, job_seed, progress, run_job,
 };
+use super::shards::{JobRecord, ShardReport};
 use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
 use super::train::{Sequences, samples};
+use crate::runner::{Shard, shard_runs};
 use firmware::controllers::delayed::{
     DelayedEsrn, DelayedEsrn16, DelayedHybrid, DelayedNarx, DelayedSdm, STUDY2_INPUTS,
 };
@@ -102,6 +104,26 @@ pub fn phase1_spec(s: &Settings) -> TestSpec {
 /// # Errors
 /// Bad settings, a failed demonstration or a test that could not run.
 pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
+    let jobs = run_jobs(s, Shard::WHOLE)?;
+    aggregate(s.seed, &s.record(true), &jobs)
+}
+
+/// Runs shard `shard` of study 2: its jobs only ([`super::shards`]).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_shard(s: &Settings, shard: Shard) -> Result<ShardReport, DelayedError> {
+    let jobs = run_jobs(s, shard)?;
+    let report = aggregate(s.seed, &s.record(true), &jobs)?;
+    Ok(ShardReport::new(report, shard, jobs))
+}
+
+/// Runs the jobs of `shard`, by number: job `(net, seed index)` is number
+/// `net · seeds + seed index`.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_jobs(s: &Settings, shard: Shard) -> Result<Vec<JobRecord>, DelayedError> {
     s.check()?;
     let tasks = DelayedTask::pair(Study::Two);
     let sets = training_sets(
@@ -113,12 +135,8 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
     )?;
     let tests = test_specs(s);
     let p1 = phase1_spec(s);
-    let mut jobs = Vec::new();
-    for si in 0..s.nets.len() {
-        for k in 0..s.seeds {
-            jobs.push((si, k));
-        }
-    }
+    // (net, seed index)
+    let jobs = shard_runs(s.nets.len(), s.seeds, shard);
     let outs = crate::runner::par_map(&jobs, s.jobs, progress(s, NAME), |&(si, k)| {
         let spec = &s.nets[si];
         let input = JobInput {
@@ -133,35 +151,69 @@ pub fn run(s: &Settings) -> Result<StudyReport, DelayedError> {
         };
         dispatch(spec.net, &input)
     })?;
-    let nd = s.delays.len();
-    let nl = s.laterals.len();
-    let mut accs: Vec<PointAcc> = vec![PointAcc::default(); s.nets.len() * nd];
-    for (&(si, k), out) in jobs.iter().zip(outs) {
-        let e = out.phase2_report.end;
-        let wrong = e.wrong_frames as f64 / e.frames.max(1) as f64;
-        for (i, pair) in out.tests.into_iter().enumerate() {
+    Ok(jobs
+        .iter()
+        .zip(outs)
+        .map(|(&(si, k), out)| {
+            JobRecord::new(si as u64 * u64::from(s.seeds) + u64::from(k), out)
+        })
+        .collect())
+}
+
+/// The report of study 2 from the jobs `jobs` (in number order) under seed `seed` and
+/// settings `rec`: every point counts the jobs given (all of them: the study's report).
+///
+/// # Errors
+/// [`DelayedError::Usage`] for a job that does not fit the settings.
+pub fn aggregate(
+    seed: u64,
+    rec: &SettingsRecord,
+    jobs: &[JobRecord],
+) -> Result<StudyReport, DelayedError> {
+    let tasks = DelayedTask::pair(Study::Two);
+    let nd = rec.delays.len();
+    let nl = rec.laterals.len();
+    let seeds = u64::from(rec.seeds.max(1));
+    let mut accs: Vec<PointAcc> = vec![PointAcc::default(); rec.nets.len() * nd];
+    for j in jobs {
+        let k = (j.job % seeds) as u32;
+        let si = usize::try_from(j.job / seeds)
+            .ok()
+            .filter(|si| *si < rec.nets.len())
+            .ok_or_else(|| {
+                DelayedError::Usage(format!("job {} is not a job of these settings", j.job))
+            })?;
+        if j.tests.len() != nd * nl {
+            return Err(DelayedError::Usage(format!(
+                "job {}: {} tests, expected {} (go steps x laterals)",
+                j.job,
+                j.tests.len(),
+                nd * nl
+            )));
+        }
+        for (i, pair) in j.tests.iter().enumerate() {
             let di = i / nl.max(1);
-            let lateral = s.laterals.get(i % nl.max(1)).copied().unwrap_or(0.0);
+            let lateral = rec.laterals.get(i % nl.max(1)).copied().unwrap_or(0.0);
             if let Some(acc) = accs.get_mut(si * nd + di) {
-                acc.tests.push((k, lateral, pair));
+                acc.tests.push((k, lateral, pair.clone()));
             }
         }
         for di in 0..nd {
             let acc = &mut accs[si * nd + di];
-            acc.phase1.extend(out.phase1.iter().cloned());
-            acc.train_wrong.push(wrong);
+            acc.phase1.extend(j.phase1.iter().cloned());
+            acc.train_wrong.push(j.train_wrong());
         }
     }
     let mut points = Vec::new();
-    for (si, spec) in s.nets.iter().enumerate() {
-        for (di, &d) in s.delays.iter().enumerate() {
+    for (si, spec) in rec.nets.iter().enumerate() {
+        for (di, &d) in rec.delays.iter().enumerate() {
             points.push(accs[si * nd + di].point(spec, d, &tasks));
         }
     }
     Ok(StudyReport {
         experiment: NAME.to_string(),
-        seed: s.seed,
-        settings: s.record(true),
+        seed,
+        settings: rec.clone(),
         points,
         depth: Vec::new(),
     })
