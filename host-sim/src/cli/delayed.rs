@@ -14,8 +14,8 @@ use std::path::PathBuf;
 use crate::delayed::experiment::{
     BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport,
 };
-use crate::delayed::train::{Phase2Start, Recipe, TrainConfig, Training};
 use crate::delayed::shards::{self, ShardReport};
+use crate::delayed::train::{Phase2Start, Recipe, TrainConfig, Training};
 use crate::delayed::{report, study1, study2};
 use crate::runner::Shard;
 

@@ -137,7 +137,11 @@ pub fn is_delayed_report(path: &Path) -> bool {
     std::fs::read_to_string(path)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("experiment").and_then(|e| e.as_str()).map(str::to_owned))
+        .and_then(|v| {
+            v.get("experiment")
+                .and_then(|e| e.as_str())
+                .map(str::to_owned)
+        })
         .is_some_and(|e| e == study1::NAME || e == study2::NAME)
 }
 
@@ -238,7 +242,10 @@ pub fn merge(parts: &[(String, ShardReport)]) -> Result<StudyReport, String> {
             return differs(format!("shard count (/{} vs /{count})", s.count));
         }
         if s.index >= s.count {
-            return Err(format!("{name}: shard {}/{} does not exist", s.index, s.count));
+            return Err(format!(
+                "{name}: shard {}/{} does not exist",
+                s.index, s.count
+            ));
         }
         if seen.contains(&s.index) {
             return Err(format!("{name}: shard {}/{} given twice", s.index, s.count));

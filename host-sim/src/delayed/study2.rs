@@ -154,9 +154,7 @@ pub fn run_jobs(s: &Settings, shard: Shard) -> Result<Vec<JobRecord>, DelayedErr
     Ok(jobs
         .iter()
         .zip(outs)
-        .map(|(&(si, k), out)| {
-            JobRecord::new(si as u64 * u64::from(s.seeds) + u64::from(k), out)
-        })
+        .map(|(&(si, k), out)| JobRecord::new(si as u64 * u64::from(s.seeds) + u64::from(k), out))
         .collect())
 }
 
