@@ -49,7 +49,8 @@ pub enum Command {
     Footprint(crate::footprint::FootprintArgs),
     /// Run a study: `experiment crill|merge|meeden [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
     Experiment(Box<ExperimentArgs>),
-    /// Join shard reports of one experiment into one report.
+    /// Join shard reports of one experiment (crill, merge, meeden, delayed-1/2) into one
+    /// report.
     MergeResults(MergeArgs),
     /// Closed loop in-process vs over shared memory, per wait strategy, vs raw iceoryx2
     /// (`bench --json -`).
