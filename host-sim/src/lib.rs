@@ -11,6 +11,8 @@ pub mod link;
 pub mod plots;
 pub mod render;
 pub mod report;
+pub mod runner;
+pub mod study;
 pub mod validate;
 pub mod view;
 pub mod world;

@@ -4,15 +4,22 @@
 //! Shared options used: `--seed`, `--jobs`, `--out`, `--json` (`-` = stdout),
 //! `--quiet`, `--tick-limit` (per test), `--transport` (inproc, shm, pipe, pty, serial:PATH) and `--variants`
 //! (the nets: `esrn`, `hybrid`, `sdm`, `narx`). `--runs` does not apply (use
-//! `--seeds`); `--shard`, `--world`, `--set` and `--checkpoint-every` are refused.
+//! `--seeds`); `--world`, `--set` and `--checkpoint-every` are refused. `--shard i/n`
+//! runs the jobs whose global number `% n == i` and writes only `--json` (a shard's
+//! JSON, [`crate::delayed::shards`]); `host-sim merge-results` joins the shards into the
+//! unsharded run's report ([`run_merge`]).
 
 use std::path::PathBuf;
 
-use crate::experiments::ExperimentArgs;
+use crate::delayed::experiment::{
+    BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport,
+};
+use crate::delayed::shards::{self, ShardReport};
+use crate::delayed::train::{Phase2Start, Recipe, TrainConfig, Training};
+use crate::delayed::{report, study1, study2};
+use crate::runner::Shard;
 
-use super::experiment::{BoardPath, DelayedError, GAINS, NetName, NetSpec, Settings, StudyReport};
-use super::train::{Phase2Start, Recipe, Training};
-use super::{report, study1, study2};
+use super::{ExperimentArgs, MergeArgs};
 
 /// The experiment names this module serves.
 pub const NAMES: [&str; 2] = [study1::NAME, study2::NAME];
@@ -132,24 +139,9 @@ pub fn parse_delays(s: &str) -> Result<Vec<u32>, String> {
 /// # Errors
 /// [`DelayedError::Usage`] for options that do not apply or do not parse.
 pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
-    let u = |s: String| DelayedError::Usage(s);
-    let study2 = args.name == study2::NAME;
-    if args.shard.is_some() {
-        return Err(u(format!("{}: --shard does not apply", args.name)));
-    }
-    if args.world.is_some() {
-        return Err(u(format!(
-            "{}: --world does not apply (the study's own worlds are used)",
-            args.name
-        )));
-    }
-    if !args.set.is_empty() || args.checkpoint_every.is_some() {
-        return Err(u(format!(
-            "{}: --set / --checkpoint-every do not apply",
-            args.name
-        )));
-    }
+    refuse_inapplicable(args)?;
     let d = &args.delayed;
+    let study2 = args.name == study2::NAME;
     let mut s = if study2 {
         Settings::study2()
     } else {
@@ -158,7 +150,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     s.seed = args.seed;
     if let Some(r) = &d.recipe {
         s.recipe = Recipe::from_name(r)
-            .ok_or_else(|| u(format!("--recipe: `{r}` (choose memory or thesis)")))?;
+            .ok_or_else(|| usage(format!("--recipe: `{r}` (choose memory or thesis)")))?;
         s.train = s.recipe.config();
     }
     if let Some(j) = args.jobs {
@@ -174,7 +166,7 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
         BoardPath::Link(args.transport.clone())
     };
     if let Some(x) = &d.delays {
-        s.delays = parse_delays(x).map_err(u)?;
+        s.delays = parse_delays(x).map_err(usage)?;
     }
     if let Some(n) = d.seeds {
         s.seeds = n;
@@ -188,89 +180,125 @@ pub fn settings(args: &ExperimentArgs) -> Result<Settings, DelayedError> {
     if let Some(t) = d.train_delay {
         s.train_delay = t;
     }
-    if let Some(e) = d.epochs1 {
-        s.train.phase1.epochs = e;
-    }
-    if let Some(e) = d.epochs2 {
-        s.train.phase2.epochs = e;
-    }
     if let Some(j) = d.judge_steps {
         s.judge_steps = j.max(1);
     }
+    apply_training(d, &mut s.train)?;
+    s.nets = nets(args, study2)?;
+    Ok(s)
+}
+
+fn usage(s: String) -> DelayedError {
+    DelayedError::Usage(s)
+}
+
+/// The shared experiment options the delayed studies refuse.
+fn refuse_inapplicable(args: &ExperimentArgs) -> Result<(), DelayedError> {
+    if args.shard.is_some() && args.out.is_some() {
+        return Err(usage(format!(
+            "{}: --shard writes only --json; join the shards with `host-sim merge-results \
+             … --out DIR` for the report",
+            args.name
+        )));
+    }
+    if args.world.is_some() {
+        return Err(usage(format!(
+            "{}: --world does not apply (the study's own worlds are used)",
+            args.name
+        )));
+    }
+    if !args.set.is_empty() || args.checkpoint_every.is_some() {
+        return Err(usage(format!(
+            "{}: --set / --checkpoint-every do not apply",
+            args.name
+        )));
+    }
+    Ok(())
+}
+
+/// The training options over the recipe's settings.
+fn apply_training(d: &DelayedArgs, t: &mut TrainConfig) -> Result<(), DelayedError> {
+    if let Some(e) = d.epochs1 {
+        t.phase1.epochs = e;
+    }
+    if let Some(e) = d.epochs2 {
+        t.phase2.epochs = e;
+    }
     if let Some(p) = &d.phase2_start {
-        s.train.phase2_start = match p.as_str() {
+        t.phase2_start = match p.as_str() {
             "fresh" => Phase2Start::Fresh,
             "phase1" => Phase2Start::FromPhase1,
             "sequential" => Phase2Start::Sequential,
             _ => {
-                return Err(u(format!(
+                return Err(usage(format!(
                     "--phase2-start: `{p}` (choose sequential, fresh or phase1)"
                 )));
             }
         };
     }
-    if let Some(t) = &d.training {
-        s.train.training = Training::from_name(t)
-            .ok_or_else(|| u(format!("--training: `{t}` (choose bptt or elman)")))?;
+    if let Some(m) = &d.training {
+        t.training = Training::from_name(m)
+            .ok_or_else(|| usage(format!("--training: `{m}` (choose bptt or elman)")))?;
     }
     if let Some(k) = d.bptt_every {
-        s.train.bptt_every = k;
+        t.bptt_every = k;
     }
     if let Some(w) = d.decision_weight {
         if !(w.is_finite() && w > 0.0) {
-            return Err(u(format!(
+            return Err(usage(format!(
                 "--decision-weight: {w} is not a positive number"
             )));
         }
-        s.train.decision_weight = w;
+        t.decision_weight = w;
     }
     for (v, name, slot) in [
-        (d.lr1, "--lr1", &mut s.train.phase1.lr),
-        (d.lr2, "--lr2", &mut s.train.phase2.lr),
-        (d.momentum2, "--momentum2", &mut s.train.phase2.momentum),
+        (d.lr1, "--lr1", &mut t.phase1.lr),
+        (d.lr2, "--lr2", &mut t.phase2.lr),
+        (d.momentum2, "--momentum2", &mut t.phase2.momentum),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(u(format!("{name}: {v} is not a non-negative number")));
+                return Err(usage(format!("{name}: {v} is not a non-negative number")));
             }
             *slot = v;
         }
     }
-    let gains: Vec<f32> = d.gains.clone().unwrap_or_else(|| GAINS.to_vec());
-    let default_nets: Vec<NetName> = if study2 {
-        NetName::THESIS.to_vec()
-    } else {
-        vec![NetName::Esrn]
-    };
-    let nets: Vec<NetName> = match &args.variants {
-        None => default_nets,
+    Ok(())
+}
+
+/// The nets `--variants` selects (default: study 1 the enhanced SRN, study 2 the
+/// thesis' four), the enhanced SRN once per `--gains` gain.
+fn nets(args: &ExperimentArgs, study2: bool) -> Result<Vec<NetSpec>, DelayedError> {
+    let gains: Vec<f32> = args.delayed.gains.clone().unwrap_or_else(|| GAINS.to_vec());
+    let mut names: Vec<NetName> = Vec::new();
+    match &args.variants {
+        None if study2 => names = NetName::THESIS.to_vec(),
+        None => names.push(NetName::Esrn),
         Some(v) => {
-            let mut out = Vec::new();
             for n in v {
                 let net = NetName::from_name(n).ok_or_else(|| {
-                    u(format!(
+                    usage(format!(
                         "--variants: `{n}` is not a net (esrn, hybrid, sdm, narx, esrn-16)"
                     ))
                 })?;
-                if !out.contains(&net) {
-                    out.push(net);
+                if !names.contains(&net) {
+                    names.push(net);
                 }
             }
-            out
         }
-    };
-    s.nets = Vec::new();
-    for n in nets {
+    }
+    let mut out = Vec::new();
+    for n in names {
         if n.has_gain() {
-            s.nets.extend(gains.iter().map(|g| NetSpec {
+            out.extend(gains.iter().map(|g| NetSpec {
                 net: n,
                 gain: Some(*g),
             }));
         } else {
-            s.nets.push(NetSpec { net: n, gain: None });
+            out.push(NetSpec { net: n, gain: None });
         }
     }
-    Ok(s)
+    Ok(out)
 }
 
 /// Runs the study `args.name`.
@@ -286,6 +314,9 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
                 .open()
                 .map_err(|e| DelayedError::Usage(e.to_string()))?,
         );
+    }
+    if let Some(shard) = args.shard {
+        return run_shard_cli(args, &s, shard);
     }
     let t0 = std::time::Instant::now();
     let report = run_study(&args.name, &s)?;
@@ -317,6 +348,82 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
             s.jobs,
             s.path.name()
         );
+    }
+    Ok(())
+}
+
+/// `--shard i/n`: runs the shard's jobs, writes its JSON (`--json`) and prints the
+/// table of its own points.
+fn run_shard_cli(args: &ExperimentArgs, s: &Settings, shard: Shard) -> Result<(), DelayedError> {
+    let t0 = std::time::Instant::now();
+    let part = run_study_shard(&args.name, s, shard)?;
+    let secs = t0.elapsed().as_secs_f64();
+    if let Some(j) = &args.json {
+        part.write_json(j)?;
+    }
+    if args.json.as_deref() != Some("-") {
+        println!(
+            "shard {shard}: {} of {} jobs (points count only these; join the shards with \
+             merge-results)",
+            part.jobs.len(),
+            shards::job_count(&args.name, &part.report.settings)?
+        );
+        print!("{}", report::summary_table(&part.report));
+    }
+    if !args.quiet {
+        eprintln!(
+            "{} shard {shard}: {} nets trained and {} tests in {secs:.1} s ({} jobs, {})",
+            part.report.experiment,
+            part.jobs.len(),
+            part.report.points.iter().map(|p| p.tests).sum::<u32>(),
+            s.jobs,
+            s.path.name()
+        );
+    }
+    Ok(())
+}
+
+/// Runs shard `shard` of study `name` (`delayed-1` / `delayed-2`) with `s`.
+///
+/// # Errors
+/// As [`study1::run_shard`] / [`study2::run_shard`].
+pub fn run_study_shard(
+    name: &str,
+    s: &Settings,
+    shard: Shard,
+) -> Result<ShardReport, DelayedError> {
+    match name {
+        study1::NAME => study1::run_shard(s, shard),
+        study2::NAME => study2::run_shard(s, shard),
+        _ => Err(DelayedError::Usage(format!("unknown experiment {name}"))),
+    }
+}
+
+/// `host-sim merge-results` on delayed-study shards: joins them ([`shards::merge`])
+/// and writes what the unsharded run writes: `--json`, `--out` (the report's files;
+/// report.md says it was joined instead of the run time) and the table on stdout.
+///
+/// # Errors
+/// Unreadable or mismatched shards, or outputs that cannot be written.
+pub fn run_merge(args: &MergeArgs) -> Result<(), DelayedError> {
+    let mut parts = Vec::new();
+    for f in &args.files {
+        let r = ShardReport::read(f).map_err(DelayedError::Usage)?;
+        parts.push((f.display().to_string(), r));
+    }
+    let report = shards::merge(&parts).map_err(DelayedError::Usage)?;
+    if let Some(j) = &args.json {
+        report.write_json(j)?;
+    }
+    if let Some(dir) = &args.out {
+        let s = Settings::from_record(report.seed, &report.settings);
+        report::write_dir_timed(&report, &s, dir, None)?;
+    }
+    if args.json.as_deref() != Some("-") {
+        print!("{}", report::summary_table(&report));
+        if let Some(dir) = &args.out {
+            println!("wrote {}", dir.join("report.md").display());
+        }
     }
     Ok(())
 }
