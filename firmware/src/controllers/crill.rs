@@ -343,8 +343,16 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
         };
         // 3. select, forward every module, sample the driver's action
         let driver = select(verdict.as_ref());
+        // Every module of the full-input variants sees the same vector: built once.
+        let mut x = [0.0; I];
+        if !self.modal {
+            inputs.write_net_inputs(&mut x);
+        }
         for (m, net) in self.modules.iter_mut().enumerate() {
-            net.forward(&module_input::<I>(inputs, self.modal, m));
+            if self.modal {
+                x = module_input::<I>(inputs, true, m);
+            }
+            net.forward(&x);
         }
         let search = *self.modules[driver.min(MODULES - 1)].output();
         let o = crbp::sample(&search, &mut self.rng);

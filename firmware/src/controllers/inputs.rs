@@ -105,6 +105,20 @@ pub fn sanitize_unit(x: f32) -> (f32, bool) {
     }
 }
 
+/// Writes `src` to the front of `*out` as far as it reaches and advances `*out` past what
+/// was written; returns the number written.
+#[inline]
+fn copy_into(out: &mut &mut [f32], src: impl Iterator<Item = f32>) -> usize {
+    let mut n = 0;
+    for (d, v) in out.iter_mut().zip(src) {
+        *d = v;
+        n += 1;
+    }
+    let taken = core::mem::take(out);
+    *out = taken.get_mut(n..).unwrap_or_default();
+    n
+}
+
 fn count(n: usize) -> u8 {
     u8::try_from(n).unwrap_or(u8::MAX)
 }
@@ -229,18 +243,15 @@ impl Inputs {
     /// order is the project's decided 12-input layout `[light 0..4, range 0..4,
     /// bump 0..4]`.
     pub fn write_net_inputs(&self, out: &mut [f32]) -> usize {
-        let values = self
-            .light()
-            .iter()
-            .copied()
-            .chain(self.range().iter().copied())
-            .chain(self.bump().iter().map(|b| if *b { 1.0 } else { 0.0 }))
-            .chain(self.extra().iter().copied());
+        // One plain loop per kind (a chain of four iterators does not optimise well,
+        // and this runs for every module on every tick).
+        let mut rest = out;
         let mut n = 0;
-        for (d, v) in out.iter_mut().zip(values) {
-            *d = v;
-            n += 1;
+        for src in [self.light(), self.range()] {
+            n += copy_into(&mut rest, src.iter().copied());
         }
+        n += copy_into(&mut rest, self.bump().iter().map(|b| if *b { 1.0 } else { 0.0 }));
+        n += copy_into(&mut rest, self.extra().iter().copied());
         n
     }
 

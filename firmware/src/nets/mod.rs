@@ -294,13 +294,13 @@ impl<const N: usize, const M: usize> Dense<N, M> {
     /// `true` if `w += lr·δ⊗x` (and `b += lr·δ` with bias) keeps every value finite.
     #[inline]
     pub fn update_ok(&self, delta: &[f32; M], x: &[f32; N], lr: f32, bias: bool) -> bool {
-        weights_update_ok(&self.w, delta, x, lr)
-            && (!bias
-                || self
-                    .b
-                    .iter()
-                    .zip(delta.iter())
-                    .all(|(b, d)| (*b + lr * *d).is_finite()))
+        let mut ok = weights_update_ok(&self.w, delta, x, lr);
+        if bias {
+            for (b, d) in self.b.iter().zip(delta.iter()) {
+                ok &= (*b + lr * *d).is_finite();
+            }
+        }
+        ok
     }
 
     /// Applies `w += lr·δ⊗x` (and `b += lr·δ` with bias).
@@ -345,12 +345,16 @@ pub fn weights_update_ok<const N: usize, const M: usize>(
     x: &[f32; N],
     lr: f32,
 ) -> bool {
-    w.iter().zip(delta.iter()).all(|(row, d)| {
+    // Every candidate is checked (no early exit): the loop then vectorises, and the
+    // answer is the same.
+    let mut ok = true;
+    for (row, d) in w.iter().zip(delta.iter()) {
         let k = lr * *d;
-        row.iter()
-            .zip(x.iter())
-            .all(|(wi, xi)| (*wi + k * *xi).is_finite())
-    })
+        for (wi, xi) in row.iter().zip(x.iter()) {
+            ok &= (*wi + k * *xi).is_finite();
+        }
+    }
+    ok
 }
 
 /// `w[m][n] += lr·δ_m·x_n`.
