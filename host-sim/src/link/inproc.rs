@@ -1,7 +1,15 @@
-//! [`InProc`]: the firmware's control loop in this process, reached through the real
-//! bytes — the request is postcard-encoded, handed to
-//! [`ControlLoop::handle_frame`], and the reply decoded — so an in-process run
-//! executes exactly the code path of a run over shared memory, minus the wire.
+//! [`InProc`]: the firmware's control loop in this process.
+//!
+//! Two ways in, with the same replies bit for bit:
+//! - [`InProc::new`] (what `--transport inproc` and the experiments use) hands each
+//!   request to [`ControlLoop::handle`] as a [`Message`] and takes its reply back as
+//!   one: the board's whole dispatch, minus the codec. Postcard's round trip is the
+//!   identity on every message of the protocol (floats travel as their bits, lists
+//!   with their lengths), so skipping it changes nothing but the time a tick takes;
+//!   `inproc_bytes_path_gives_the_same_runs` checks that, run against run.
+//! - [`InProc::through_bytes`] postcard-encodes the request, hands the bytes to
+//!   [`ControlLoop::handle_frame`] and decodes the reply — exactly the code path of a
+//!   run over shared memory, minus the wire.
 
 use firmware::control_loop::ControlLoop;
 use firmware::controllers::AnyController;
@@ -14,6 +22,8 @@ use super::{LinkError, Transport};
 #[derive(Debug, Clone)]
 pub struct InProc {
     board: Box<ControlLoop<AnyController>>,
+    /// Requests and replies go through the codec ([`InProc::through_bytes`]).
+    bytes: bool,
     tx: Vec<u8>,
     rx: Vec<u8>,
     exchanges: u64,
@@ -27,15 +37,31 @@ impl Default for InProc {
 }
 
 impl InProc {
-    /// A fresh board awaiting `Hello`.
+    /// A fresh board awaiting `Hello`, handed each request as a [`Message`] (see the
+    /// module docs).
     pub fn new() -> InProc {
         InProc {
             board: Box::new(ControlLoop::new()),
+            bytes: false,
             tx: vec![0; MAX_FRAME],
             rx: vec![0; MAX_FRAME],
             exchanges: 0,
             restarts: 0,
         }
+    }
+
+    /// A fresh board awaiting `Hello`, handed each request as its postcard bytes and
+    /// answering in bytes (see the module docs).
+    pub fn through_bytes() -> InProc {
+        InProc {
+            bytes: true,
+            ..InProc::new()
+        }
+    }
+
+    /// Whether requests and replies go through the codec.
+    pub fn is_through_bytes(&self) -> bool {
+        self.bytes
     }
 
     /// The board's control loop (counters, controller, for inspection and tests).
@@ -66,6 +92,11 @@ impl InProc {
 impl Transport for InProc {
     fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
         self.exchanges += 1;
+        if !self.bytes {
+            return self.board.handle(request).ok_or_else(|| LinkError::NoReply {
+                request: request.name(),
+            });
+        }
         let n = protocol::encode(request, &mut self.tx)
             .map_err(|e| LinkError::Encode(e.to_string()))?;
         let frame = self.tx.get(..n).unwrap_or(&self.tx);
@@ -89,5 +120,90 @@ impl Transport for InProc {
         *self.board = ControlLoop::new();
         self.restarts += 1;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments;
+    use crate::link::{self, RunOptions, RunSpec};
+    use crate::world::World;
+    use firmware::controllers::Controller;
+    use protocol::{ControllerConfig, ControllerKind};
+
+    /// Runs `spec` both ways; the results (or errors), the boards' counters and the
+    /// controllers' final states must be the same.
+    fn same_both_ways(spec: &RunSpec, opts: &RunOptions) -> Result<u32, link::DriverError> {
+        let mut direct = InProc::new();
+        let mut bytes = InProc::through_bytes();
+        assert!(!direct.is_through_bytes() && bytes.is_through_bytes());
+        let a = link::run(&mut direct, spec, opts);
+        let b = link::run(&mut bytes, spec, opts);
+        let what = format!("{} on {}", spec.controller.name(), spec.world.name);
+        assert_eq!(a, b, "{what}");
+        assert_eq!(direct.board().counters(), bytes.board().counters(), "{what}");
+        assert_eq!(direct.exchanges(), bytes.exchanges(), "{what}");
+        // Both boards shut down at the end of a run; run once more without the
+        // shutdown to compare the controllers' states word for word.
+        let mut direct = InProc::new();
+        let mut bytes = InProc::through_bytes();
+        let hello = Message::Hello(spec.hello());
+        let (ha, hb) = (direct.exchange(&hello), bytes.exchange(&hello));
+        assert_eq!(ha, hb, "{what}");
+        let mut sim = crate::world::Sim::new(&spec.world, spec.sim_seed);
+        for tick in 0..200u32 {
+            let frame = Message::Sensor(sim.sense().into_frame(tick));
+            let (ra, rb) = (direct.exchange(&frame), bytes.exchange(&frame));
+            assert_eq!(ra, rb, "{what}, tick {tick}");
+            let Ok(Message::Motor(m)) = ra else { break };
+            sim.step(m.motor);
+        }
+        let words = |t: &InProc| {
+            t.board().controller().map(|c| {
+                let mut w = vec![0u32; c.state_words() as usize];
+                let n = c.read_words(0, &mut w);
+                w.truncate(n);
+                w
+            })
+        };
+        assert_eq!(words(&direct), words(&bytes), "{what}");
+        a.map(|r| r.signals.len() as u32)
+    }
+
+    #[test]
+    fn inproc_bytes_path_gives_the_same_runs() {
+        let opts = RunOptions {
+            tick_limit: 600,
+            stop_on_success: false,
+            record_trajectory: true,
+            record_motor: true,
+            checkpoint_every: Some(97),
+            ..RunOptions::default()
+        };
+        for name in experiments::NAMES {
+            let e = experiments::experiment(name).expect("experiment");
+            let (world, _) = experiments::resolve_world(&e, None, None).expect("world");
+            for v in &e.variants {
+                let spec = experiments::run_spec(&world, v, 5, 1);
+                let ticks = same_both_ways(&spec, &RunOptions { goal: e.goal, ..opts });
+                // A real run of the whole budget (checkpoints taken), not a refusal.
+                assert_eq!(ticks, Ok(600), "{name}/{}", v.name);
+            }
+        }
+        // Every kind on crill-lights, whatever it makes of it (a refused frame is
+        // refused alike).
+        let world = World::builtin("crill-lights").expect("world");
+        for kind in ControllerKind::ALL {
+            let spec = RunSpec {
+                world: world.clone(),
+                controller: kind,
+                config: ControllerConfig::default(),
+                controller_seed: 3,
+                sim_seed: 4,
+                run_id: 3,
+            };
+            let _ = same_both_ways(&spec, &opts);
+        }
     }
 }
