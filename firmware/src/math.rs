@@ -81,13 +81,35 @@ pub fn exp(x: f32) -> f32 {
 pub fn logistic(x: f32) -> f32 {
     let x = nan_to_zero(x);
     let y = if x >= 0.0 {
-        1.0 / (1.0 + exp(-x))
+        1.0 / (1.0 + exp_nonpositive(-x))
     } else {
-        let e = exp(x);
+        let e = exp_nonpositive(x);
         e / (1.0 + e)
     };
     // Guards the approximate backend, whose exp may be off by a little near the ends.
-    y.clamp(0.0, 1.0)
+    // With the exact backend `y` is in `[0, 1]` already (`e` is in `[0, 1]`), so the
+    // clamp would change nothing.
+    if cfg!(feature = "micromath") {
+        y.clamp(0.0, 1.0)
+    } else {
+        y
+    }
+}
+
+/// [`exp`]`(t)` for `t ≤ 0` (not NaN), the same value: the checks that cannot fire on
+/// that range are left out (with the exact backend, `expf` is finite and in `[0, 1]`
+/// for every such `t`; `logistic_matches_the_checked_formula` compares). The hot
+/// path of [`logistic`].
+#[inline]
+fn exp_nonpositive(t: f32) -> f32 {
+    if cfg!(feature = "micromath") {
+        return exp(t);
+    }
+    if t < -104.0 {
+        0.0
+    } else {
+        backend::expf(t)
+    }
 }
 
 /// Derivative of the logistic expressed through its output: `s (1 − s)`.
@@ -145,6 +167,49 @@ pub fn softmax(xs: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`logistic`] as first written: every check of [`exp`], then the clamp.
+    fn logistic_reference(x: f32) -> f32 {
+        let x = nan_to_zero(x);
+        let y = if x >= 0.0 {
+            1.0 / (1.0 + exp(-x))
+        } else {
+            let e = exp(x);
+            e / (1.0 + e)
+        };
+        y.clamp(0.0, 1.0)
+    }
+
+    /// Bit patterns `0, step, 2·step, …` and every pattern of the ranges where the
+    /// checks sit (around 0, ±88.7, ±104).
+    fn logistic_same_on(step: usize) {
+        let edges = [0.0f32, 88.72, -88.72, 104.0, -104.0, 87.3, -87.3];
+        let near = edges.iter().flat_map(|e| {
+            let b = e.to_bits();
+            b.saturating_sub(1 << 16)..b.saturating_add(1 << 16)
+        });
+        for bits in (0..=u32::MAX).step_by(step).chain(near) {
+            let x = f32::from_bits(bits);
+            assert_eq!(
+                logistic(x).to_bits(),
+                logistic_reference(x).to_bits(),
+                "logistic({x:e}) (bits {bits:#010x})"
+            );
+        }
+    }
+
+    #[test]
+    fn logistic_matches_the_checked_formula() {
+        logistic_same_on(4099);
+    }
+
+    /// Every one of the 2^32 inputs (a minute or two in release:
+    /// `cargo test --release -p firmware --lib logistic_every_input -- --ignored`).
+    #[test]
+    #[ignore = "exhaustive: run in release"]
+    fn logistic_every_input_matches_the_checked_formula() {
+        logistic_same_on(1);
+    }
 
     #[test]
     fn logistic_known_values() {

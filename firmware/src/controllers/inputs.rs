@@ -123,6 +123,7 @@ fn count(n: usize) -> u8 {
     u8::try_from(n).unwrap_or(u8::MAX)
 }
 
+#[inline]
 fn fill(dst: &mut [f32], src: &[f32], changed: &mut u32) {
     for (d, s) in dst.iter_mut().zip(src.iter()) {
         let (v, c) = sanitize_unit(*s);
@@ -196,6 +197,7 @@ impl Inputs {
     ///
     /// # Errors
     /// [`ShapeError`] if the frame's counts differ from `shape`.
+    #[inline]
     pub fn from_frame(
         frame: &SensorFrame,
         shape: SensorShape,

@@ -296,9 +296,11 @@ impl<const N: usize, const M: usize> Dense<N, M> {
     pub fn update_ok(&self, delta: &[f32; M], x: &[f32; N], lr: f32, bias: bool) -> bool {
         let mut ok = weights_update_ok(&self.w, delta, x, lr);
         if bias {
+            let mut bad = 0u32;
             for (b, d) in self.b.iter().zip(delta.iter()) {
-                ok &= (*b + lr * *d).is_finite();
+                bad |= non_finite_bit(*b + lr * *d);
             }
+            ok &= bad == 0;
         }
         ok
     }
@@ -345,16 +347,23 @@ pub fn weights_update_ok<const N: usize, const M: usize>(
     x: &[f32; N],
     lr: f32,
 ) -> bool {
-    // Every candidate is checked (no early exit): the loop then vectorises, and the
-    // answer is the same.
-    let mut ok = true;
+    // Every candidate is checked (no early exit), its verdict OR-ed into one word: the
+    // loop then vectorises, and the answer is the same.
+    let mut bad = 0u32;
     for (row, d) in w.iter().zip(delta.iter()) {
         let k = lr * *d;
         for (wi, xi) in row.iter().zip(x.iter()) {
-            ok &= (*wi + k * *xi).is_finite();
+            bad |= non_finite_bit(*wi + k * *xi);
         }
     }
-    ok
+    bad == 0
+}
+
+/// `0x8000_0000` if `v` is ±∞ or NaN (its exponent bits all ones), else 0: the
+/// exponent field plus one carries into bit 31 exactly then.
+#[inline]
+fn non_finite_bit(v: f32) -> u32 {
+    (v.to_bits() & 0x7F80_0000).wrapping_add(0x0080_0000) & 0x8000_0000
 }
 
 /// `w[m][n] += lr·δ_m·x_n`.
@@ -673,6 +682,35 @@ pub trait Net<const I: usize, const O: usize>: Clone + Debug {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn non_finite_bit_is_not_is_finite() {
+        let specials = [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+            0.0,
+            -0.0,
+        ];
+        let all = (0..=u32::MAX)
+            .step_by(65_521)
+            .map(f32::from_bits)
+            .chain(specials);
+        for v in all {
+            assert_eq!(non_finite_bit(v) != 0, !v.is_finite(), "{v:e}");
+        }
+        // every exponent, with mantissas 0, 1 and all ones
+        for e in 0..=255u32 {
+            for m in [0u32, 1, 0x7F_FFFF] {
+                let v = f32::from_bits(e << 23 | m);
+                assert_eq!(non_finite_bit(v) != 0, !v.is_finite(), "{v:e}");
+            }
+        }
+    }
 
     #[test]
     fn zero_is_zeroed() {

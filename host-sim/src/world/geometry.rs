@@ -241,6 +241,10 @@ pub struct SegGrid {
     inv_cell: f64,
     nx: usize,
     ny: usize,
+    /// `nx − 1`, `ny − 1` as floats (the last cell's index, for [`SegGrid::cell_of`]).
+    last: V2,
+    /// The grid's far corner, `origin + (nx, ny)·cell`.
+    gmax: V2,
     /// `cell_start[c]..cell_start[c+1]` indexes `items` for cell `c = iy * nx + ix`.
     cell_start: Vec<u32>,
     items: Vec<u32>,
@@ -278,6 +282,8 @@ impl SegGrid {
             inv_cell: 1.0 / cell,
             nx,
             ny,
+            last: V2::new((nx - 1) as f64, (ny - 1) as f64),
+            gmax: bounds.min + V2::new(nx as f64, ny as f64) * cell,
             cell_start: Vec::new(),
             items: Vec::new(),
         };
@@ -331,20 +337,12 @@ impl SegGrid {
 
     #[inline]
     fn cell_of(&self, p: V2) -> (usize, usize) {
-        // truncation == floor for the non-negative values kept; negatives and NaN clamp to 0
         let fx = (p.x - self.origin.x) * self.inv_cell;
         let fy = (p.y - self.origin.y) * self.inv_cell;
-        let ix = if fx > 0.0 {
-            (fx as usize).min(self.nx - 1)
-        } else {
-            0
-        };
-        let iy = if fy > 0.0 {
-            (fy as usize).min(self.ny - 1)
-        } else {
-            0
-        };
-        (ix, iy)
+        (
+            cell_index(fx, self.last.x, self.nx),
+            cell_index(fy, self.last.y, self.ny),
+        )
     }
 
     #[inline]
@@ -389,7 +387,7 @@ impl SegGrid {
         if self.segs.is_empty() {
             return best;
         }
-        let gmax = self.origin + V2::new(self.nx as f64, self.ny as f64) * self.cell;
+        let gmax = self.gmax;
         if !(p.x >= self.origin.x && p.y >= self.origin.y && p.x <= gmax.x && p.y <= gmax.y) {
             return self.raycast_brute(p, u, tmax); // outside the grid: no cell walk
         }
@@ -525,6 +523,19 @@ impl SegGrid {
             true
         });
         (best, end_clear)
+    }
+}
+
+/// The cell index of grid coordinate `f` along an axis of `n` cells whose last index is
+/// `last = n − 1` (as a float): `floor(f)` clamped to `0..n`, negatives and NaN to 0 —
+/// truncation is floor for the positive values converted. Only values below `last` are
+/// converted (to `u32`, exact there: the grid has at most ~1M cells).
+#[inline]
+fn cell_index(f: f64, last: f64, n: usize) -> usize {
+    if f > 0.0 {
+        if f < last { f as u32 as usize } else { n - 1 }
+    } else {
+        0
     }
 }
 

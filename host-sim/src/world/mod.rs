@@ -314,6 +314,9 @@ pub(crate) struct Derived {
     pub opaque: SegGrid,
     /// Unit vectors of the 8 headings `h0 + 45°·k`.
     pub heading_dirs: [V2; 8],
+    /// `actions[k][bits]`: what motor bits `bits` (0..8; the schemes read at most 3)
+    /// do at heading `k`, as [`robot::decode`] says (decoded once here, not per step).
+    pub actions: [[robot::Action; 8]; 8],
     /// Per sensor (file order): its direction for each of the 8 headings.
     pub sensor_dirs: Vec<[V2; 8]>,
     /// Per sensor: the component-wise inverse of each direction (for ray casts).
@@ -497,6 +500,13 @@ fn derive(desc: &WorldDesc) -> Derived {
     for (k, d) in heading_dirs.iter_mut().enumerate() {
         *d = unit_deg(h0 + 45.0 * k as f64);
     }
+    let actions = heading_dirs.map(|dir| {
+        let mut a = [robot::Action::Turn(0); 8];
+        for (bits, act) in (0u8..).zip(a.iter_mut()) {
+            *act = robot::decode(desc.robot.kind, bits, dir, desc.constants.diagonal);
+        }
+        a
+    });
     let sensor_dirs: Vec<[V2; 8]> = desc
         .robot
         .sensors
@@ -532,6 +542,7 @@ fn derive(desc: &WorldDesc) -> Derived {
         range: SegGrid::build(&range, bounds, cell.max(desc.constants.range_max * 0.5)),
         opaque: SegGrid::build(&opaque, bounds, cell),
         heading_dirs,
+        actions,
         sensor_dirs,
         sensor_inv,
         inv_range_max: 1.0 / desc.constants.range_max,
@@ -540,5 +551,31 @@ fn derive(desc: &WorldDesc) -> Derived {
         range_idx: idx(SensorKind::Range),
         light_idx: idx(SensorKind::Light),
         bump_cos,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decoded_actions_are_what_decode_says_for_every_byte() {
+        for name in builtin_names() {
+            let w = World::builtin(name).expect("built-in world");
+            let d = w.derived();
+            for diagonal in [Diagonal::Unit, Diagonal::Pixel] {
+                let mut desc = w.desc().clone();
+                desc.constants.diagonal = diagonal;
+                let w = World::from_desc(desc).expect("valid");
+                let d2 = w.derived();
+                for (k, dir) in d2.heading_dirs.iter().enumerate() {
+                    for bits in 0..=u8::MAX {
+                        let want = robot::decode(w.robot.kind, bits, *dir, diagonal);
+                        assert_eq!(d2.actions[k][usize::from(bits & 7)], want, "{name} {k} {bits}");
+                    }
+                }
+            }
+            assert_eq!(d.heading_dirs.len(), d.actions.len());
+        }
     }
 }

@@ -16,7 +16,7 @@ use std::borrow::Borrow;
 
 use super::geometry::V2;
 use super::lights::touches;
-use super::robot::{Action, RobotKind, decode};
+use super::robot::{Action, RobotKind};
 use super::sensors::{Beam, Readings, SensorKind};
 use super::{Pose, Task, World};
 
@@ -580,12 +580,9 @@ impl Sim {
         let d = world.derived();
         let k = self.heading as usize & 7;
         let mut out = StepOutcome::default();
-        match decode(
-            world.robot.kind,
-            motor_bits,
-            d.heading_dirs[k],
-            world.constants.diagonal,
-        ) {
+        // Bits above the scheme's width are ignored (every scheme reads at most 3).
+        let action = d.actions[k][usize::from(motor_bits & 0b111)];
+        match action {
             Action::Translate(m) => {
                 let (q, t) = try_move(world, self.pos, m);
                 out.moved = q != self.pos;
