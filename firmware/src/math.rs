@@ -105,11 +105,7 @@ fn exp_nonpositive(t: f32) -> f32 {
     if cfg!(feature = "micromath") {
         return exp(t);
     }
-    if t < -104.0 {
-        0.0
-    } else {
-        backend::expf(t)
-    }
+    if t < -104.0 { 0.0 } else { backend::expf(t) }
 }
 
 /// Derivative of the logistic expressed through its output: `s (1 − s)`.

@@ -2,6 +2,10 @@
 //! strategy), against a raw iceoryx2 ping-pong of a same-sized payload, in one run on
 //! this machine.
 //!
+//! The in-process figure (`inproc_ticks_per_s`, `inproc_tick_us`) is crill-mlp of the
+//! merge experiment on crill-lights, run after run on one board until `--ticks` ticks
+//! (`ticks`) are done; the other transports run it once, up to `--ticks`.
+//!
 //! Keys of `--json`: `ticks`, `inproc_ticks_per_s`, `inproc_tick_us`,
 //! `shm_ticks_per_s` / `shm_rtt_us` / `baseline_rtt_us` / `meets_target` per strategy
 //! (`busy-poll`, `blocking`, `adaptive`), each RTT as `{p50, p99, max}` in µs, and
@@ -45,11 +49,13 @@ pub struct BenchArgs {
     pub slow_ticks: u32,
 }
 
-/// Times every `Sensor` exchange of a run.
+/// Times every `Sensor` exchange of a run (when `timing`; else it only measures the
+/// encoded frame's length).
 struct Timed<T> {
     inner: T,
     rtts: Vec<Duration>,
     frame_len: usize,
+    timing: bool,
 }
 
 impl<T: Transport> Transport for Timed<T> {
@@ -60,6 +66,9 @@ impl<T: Transport> Transport for Timed<T> {
         if self.frame_len == 0 {
             let mut b = [0u8; protocol::MAX_FRAME];
             self.frame_len = protocol::encode(request, &mut b).unwrap_or(0);
+        }
+        if !self.timing {
+            return self.inner.exchange(request);
         }
         let t = Instant::now();
         let r = self.inner.exchange(request);
@@ -97,15 +106,25 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
     let mut opts = experiments::run_options(&e, args.ticks, None);
     opts.stop_on_success = false;
 
+    // Not timed per exchange: the in-process figure is the loop's throughput, without
+    // two clock reads per tick (the `transports.inproc` entry has the RTTs).
     let mut inproc = Timed {
         inner: InProc::new(),
         rtts: Vec::new(),
         frame_len: 0,
+        timing: false,
     };
+    // A run ends when the last light is out (about 3,000 ticks here), so the
+    // in-process figure runs the same run again on the same board (a new handshake
+    // each time) until `--ticks` ticks are done: long enough to time.
     let t = Instant::now();
-    let r = link::run(&mut inproc, &spec, &opts).map_err(|e| format!("inproc: {e}"))?;
+    let mut done = 0usize;
+    while done < args.ticks as usize {
+        let r = link::run(&mut inproc, &spec, &opts).map_err(|e| format!("inproc: {e}"))?;
+        done += r.signals.len().max(1);
+    }
     let dt = t.elapsed().as_secs_f64();
-    let ticks = r.signals.len() as f64;
+    let ticks = done as f64;
     let inproc_tick_us = dt * 1e6 / ticks.max(1.0);
     let payload = inproc.frame_len.max(1);
 
@@ -125,6 +144,7 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
                 .map_err(|e| format!("shm {name}: {e}"))?,
             rtts: Vec::new(),
             frame_len: 0,
+            timing: true,
         };
         let t0 = Instant::now();
         let r = link::run(&mut t, &spec, &opts).map_err(|e| format!("shm {name}: {e}"))?;
@@ -199,6 +219,7 @@ fn timed_run<T: Transport>(
         inner: t,
         rtts: Vec::new(),
         frame_len: 0,
+        timing: true,
     };
     let t0 = Instant::now();
     let r = link::run(&mut t, spec, opts).map_err(|e| format!("{name}: {e}"))?;

@@ -252,7 +252,10 @@ impl Inputs {
         for src in [self.light(), self.range()] {
             n += copy_into(&mut rest, src.iter().copied());
         }
-        n += copy_into(&mut rest, self.bump().iter().map(|b| if *b { 1.0 } else { 0.0 }));
+        n += copy_into(
+            &mut rest,
+            self.bump().iter().map(|b| if *b { 1.0 } else { 0.0 }),
+        );
         n += copy_into(&mut rest, self.extra().iter().copied());
         n
     }

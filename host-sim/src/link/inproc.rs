@@ -93,9 +93,12 @@ impl Transport for InProc {
     fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
         self.exchanges += 1;
         if !self.bytes {
-            return self.board.handle(request).ok_or_else(|| LinkError::NoReply {
-                request: request.name(),
-            });
+            return self
+                .board
+                .handle(request)
+                .ok_or_else(|| LinkError::NoReply {
+                    request: request.name(),
+                });
         }
         let n = protocol::encode(request, &mut self.tx)
             .map_err(|e| LinkError::Encode(e.to_string()))?;
@@ -142,7 +145,11 @@ mod tests {
         let b = link::run(&mut bytes, spec, opts);
         let what = format!("{} on {}", spec.controller.name(), spec.world.name);
         assert_eq!(a, b, "{what}");
-        assert_eq!(direct.board().counters(), bytes.board().counters(), "{what}");
+        assert_eq!(
+            direct.board().counters(),
+            bytes.board().counters(),
+            "{what}"
+        );
         assert_eq!(direct.exchanges(), bytes.exchanges(), "{what}");
         // Both boards shut down at the end of a run; run once more without the
         // shutdown to compare the controllers' states word for word.
@@ -186,7 +193,13 @@ mod tests {
             let (world, _) = experiments::resolve_world(&e, None, None).expect("world");
             for v in &e.variants {
                 let spec = experiments::run_spec(&world, v, 5, 1);
-                let ticks = same_both_ways(&spec, &RunOptions { goal: e.goal, ..opts });
+                let ticks = same_both_ways(
+                    &spec,
+                    &RunOptions {
+                        goal: e.goal,
+                        ..opts
+                    },
+                );
                 // A real run of the whole budget (checkpoints taken), not a refusal.
                 assert_eq!(ticks, Ok(600), "{name}/{}", v.name);
             }

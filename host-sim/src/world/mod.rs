@@ -571,7 +571,11 @@ mod tests {
                 for (k, dir) in d2.heading_dirs.iter().enumerate() {
                     for bits in 0..=u8::MAX {
                         let want = robot::decode(w.robot.kind, bits, *dir, diagonal);
-                        assert_eq!(d2.actions[k][usize::from(bits & 7)], want, "{name} {k} {bits}");
+                        assert_eq!(
+                            d2.actions[k][usize::from(bits & 7)],
+                            want,
+                            "{name} {k} {bits}"
+                        );
                     }
                 }
             }
