@@ -2,9 +2,11 @@
 //!
 //! A [`Transport`] carries one request to the board and brings back its reply
 //! ([`Transport::exchange`]); [`InProc`] runs the firmware's real
-//! [`firmware::control_loop::ControlLoop`] in this process, through the real bytes
-//! (encode → `handle_frame` → decode), so an in-process run executes the same code path
-//! as one over shared memory.
+//! [`firmware::control_loop::ControlLoop`] in this process, handing it each request as
+//! a [`Message`] (its whole dispatch, minus the codec, whose round trip is the
+//! identity), or with [`InProc::through_bytes`] through the real bytes (encode →
+//! `handle_frame` → decode), the code path of a run over shared memory; both give the
+//! same runs bit for bit.
 //!
 //! [`run`] is the driver (docs/ARCHITECTURE.md "One tick"): handshake
 //! ([`Message::Hello`] → [`Message::HelloAck`], mismatches refused with a message

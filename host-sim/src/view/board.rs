@@ -1,5 +1,5 @@
 //! The viewer's link to the controller: the firmware's control loop behind a real
-//! [`Transport`] (in-process through the real bytes, or the firmware process over
+//! [`Transport`] (in-process, or the firmware process over
 //! shared memory), stepped one tick at a time with [`link::exchange_tick`].
 //!
 //! Weights for the Hinton diagrams come, in-process, straight from the board's
