@@ -649,3 +649,50 @@ fn architecture_module_map_names_every_source_file() {
         }
     }
 }
+
+/// Every text file of the repository (not `target/`, not `.git/`).
+fn repo_text_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        let name = e.file_name();
+        if name == "target" || name == ".git" {
+            continue;
+        }
+        if p.is_dir() {
+            repo_text_files(&p, out);
+        } else if std::fs::read_to_string(&p).is_ok() {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn no_file_points_outside_the_repository() {
+    // Spelled in two parts so this file does not match itself.
+    let needles = [concat!("THESIS", "-NOTES"), concat!("../", "shared/")];
+    let mut files = Vec::new();
+    repo_text_files(&root(), &mut files);
+    assert!(
+        files.len() > 100,
+        "found only {} files under {}",
+        files.len(),
+        root().display()
+    );
+    let mut hits = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap_or_default();
+        for (i, line) in text.lines().enumerate() {
+            if needles.iter().any(|n| line.contains(n)) {
+                hits.push(format!("  {}:{}: {}", f.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        hits.is_empty(),
+        "pointers to files outside the repository:\n{}",
+        hits.join("\n")
+    );
+}

@@ -325,7 +325,7 @@ impl Default for ControllerConfig {
 }
 
 named_enum! {
-    /// Crill: the two readings of which modules are trained (THESIS-NOTES §4).
+    /// Crill: the two readings of which modules are trained.
     /// Default: [`ModuleTraining::Prose`].
     #[derive(Default)]
     pub enum ModuleTraining {

@@ -1,5 +1,5 @@
 //! The critic: the robot judges its own last move from two successive sensor frames
-//! (thesis 6.2.2, THESIS-NOTES §3).
+//! (thesis 6.2.2).
 //!
 //! One policy per sensor type, each with a one-step memory of the previous frame, each
 //! returning punish / neutral / reward ([`Signal`]):

@@ -1,5 +1,5 @@
 //! Meeden (1993)'s 1-D track robot under CRBP (thesis 5.3.3, the simulator's
-//! validation; THESIS-NOTES §1).
+//! validation).
 //!
 //! The robot moves forward or backward along a track (1 motor bit: 1 = forward,
 //! 0 = backward). Sensors (decided in docs/CONTROLLERS.md, matched to host-sim's

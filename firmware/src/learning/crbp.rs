@@ -1,5 +1,5 @@
 //! Complementary reinforcement backpropagation (CRBP), exactly as thesis fig. 12
-//! (adapted from Ackley & Littman 1990; THESIS-NOTES §2):
+//! (adapted from Ackley & Littman 1990):
 //!
 //! 1. forward the sensor vector → search vector `s` (logistic outputs, in (0, 1));
 //! 2. [`sample`]: for each output `j` draw `ξ` uniform in (0.1, 0.9) and set

@@ -1,6 +1,6 @@
 //! Learning rules over [`crate::nets::Net`]: supervised backprop helpers
 //! ([`backprop`]), momentum ([`momentum`]), complementary reinforcement backprop
-//! ([`crbp`], THESIS-NOTES §2), truncated backprop through time for the recurrent nets
+//! ([`crbp`]), truncated backprop through time for the recurrent nets
 //! ([`bptt`]) and finite-difference gradient checks ([`gradcheck`]).
 
 pub mod backprop;

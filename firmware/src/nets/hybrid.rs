@@ -10,7 +10,7 @@
 //!   `u_i(t) = α s_i(t) + Σ_j w_ij s_j(t) + x_i(t) (+ b_i)`, clamped to
 //!   `±`[`super::sdm::STATE_LIMIT`]; `α` fixed (thesis: 0), `w_ij` trained;
 //! - master (linear SLP, "fed forward through a linear function"): its input is the
-//!   slave hidden layer at `t − 1` (the text, fig. 22 and THESIS-NOTES; table 8's
+//!   slave hidden layer at `t − 1` (the text, fig. 22; table 8's
 //!   "fully with slave output layer" is read as a slip, as the master has 4 inputs =
 //!   the hidden layer's size while the slave has 2 outputs). It has `H × I` outputs
 //!   `m_ji(t) = Σ_k M_jik h_k(t − 1) (+ c_ji)`, which *are* the slave's weights from

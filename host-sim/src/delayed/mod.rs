@@ -1,4 +1,4 @@
-//! Delayed-response learning (thesis ch. 9; THESIS-NOTES §8): the scripted teacher,
+//! Delayed-response learning (thesis ch. 9): the scripted teacher,
 //! demonstration datasets and their recorder, supervised training of the firmware's
 //! own recurrent nets, closed-loop tests through the firmware's delayed controllers,
 //! and studies 1 and 2 with their charts and reports. `docs/DELAYED.md` has every

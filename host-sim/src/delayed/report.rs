@@ -1,5 +1,5 @@
 //! The studies' outputs: the summary table, the Markdown report that sets our results
-//! beside the thesis' findings (THESIS-NOTES §8) finding by finding, the charts (like
+//! beside the thesis' findings finding by finding, the charts (like
 //! figs. 27 and 29) and example trajectories (like fig. 28).
 //!
 //! Every verdict in the report is computed from the results; nothing is written in

@@ -1,7 +1,7 @@
 //! Supervised training of the delayed-response nets on demonstrations, with the
 //! firmware's own net types and learning code (no second implementation on the host).
 //!
-//! # Procedure (thesis 9.3.5; THESIS-NOTES §8)
+//! # Procedure (thesis 9.3.5)
 //! - Every sample is one frame: the net input is built by the firmware's
 //!   [`Inputs::net_inputs`] from the frame's readings (so training sees exactly what the
 //!   controller will see on the board: `[light…, range…]`, the go-signal channel is

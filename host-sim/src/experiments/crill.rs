@@ -76,7 +76,7 @@ pub fn variants() -> Vec<Variant> {
     ]
 }
 
-/// Table 2 (THESIS-NOTES §7) and the modality-limited remark.
+/// Table 2 and the modality-limited remark.
 pub fn thesis() -> Vec<ThesisRow> {
     vec![
         ThesisRow {

@@ -40,7 +40,7 @@ pub fn variants() -> Vec<Variant> {
     ]
 }
 
-/// Table 6 (THESIS-NOTES §7).
+/// Table 6.
 pub fn thesis() -> Vec<ThesisRow> {
     vec![
         ThesisRow {

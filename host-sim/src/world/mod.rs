@@ -1,6 +1,6 @@
 //! The simulated world: continuous 2-D geometry, the three robot kinds and their motor
 //! schemes, bump / range / light sensors, lights (sequence, go-signal), world files, the
-//! simulator ([`Sim`]) and the reference optimum (THESIS-NOTES §1, §6, §8).
+//! simulator ([`Sim`]) and the reference optimum.
 //!
 //! - [`World`] is an immutable, validated world description (cheap to clone: it is an
 //!   `Arc`). Load it from a file ([`World::load`]), from text ([`World::parse`]) or by

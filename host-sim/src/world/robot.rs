@@ -1,4 +1,4 @@
-//! Robot kinds and their motor schemes (THESIS-NOTES §1).
+//! Robot kinds and their motor schemes.
 //!
 //! | kind | motor bits | codes |
 //! |---|---|---|

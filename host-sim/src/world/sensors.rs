@@ -1,4 +1,4 @@
-//! Sensors and their normalised readings (THESIS-NOTES §1).
+//! Sensors and their normalised readings.
 //!
 //! Every sensor sits on the robot's periphery at an angle (degrees, counter-clockwise =
 //! to the left) from the robot's heading — for the absolute robot, from north.
