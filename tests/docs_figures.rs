@@ -612,7 +612,7 @@ fn architecture_module_map_names_every_source_file() {
     let doc = Doc::load("docs/ARCHITECTURE.md");
     let text = doc.lines.join("\n");
     assert!(
-        !text.contains("THESIS-NOTES"),
+        !text.contains(concat!("THESIS", "-NOTES")),
         "{}: points at a file outside the repository",
         doc.name
     );

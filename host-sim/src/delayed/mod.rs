@@ -8,6 +8,7 @@ pub mod chart;
 pub mod closed_loop;
 pub mod dataset;
 pub mod experiment;
+pub mod job;
 pub mod report;
 pub mod shards;
 pub mod study1;

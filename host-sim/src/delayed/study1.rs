@@ -14,7 +14,7 @@ use super::experiment::{
     BoardPath, DelayedError, JobInput, JobOutput, NetName, NetSpec, PointAcc, Settings,
     SettingsRecord, StudyReport, depths, job_seed, progress, run_job,
 };
-use super::shards::{JobRecord, ShardReport};
+use super::job::{JobRecord, ShardReport};
 use super::task::{DelayedTask, Study};
 use super::teacher::{Cue, TeacherConfig, teach};
 use super::train::{Sequences, samples};
