@@ -3,8 +3,10 @@
 //! this machine.
 //!
 //! The in-process figure (`inproc_ticks_per_s`, `inproc_tick_us`) is crill-mlp of the
-//! merge experiment on crill-lights, run after run on one board until `--ticks` ticks
-//! (`ticks`) are done; the other transports run it once, up to `--ticks`.
+//! merge experiment on crill-lights, run after run on one board, on one core: the
+//! median of 5 batches of at least max(`--ticks`, 30,000) ticks each (`ticks`: the
+//! median batch's; `inproc_batches_ticks_per_s`: every batch, slowest first). The
+//! other transports run it once, up to `--ticks`.
 //!
 //! Keys of `--json`: `ticks`, `inproc_ticks_per_s`, `inproc_tick_us`,
 //! `shm_ticks_per_s` / `shm_rtt_us` / `baseline_rtt_us` / `meets_target` per strategy
@@ -48,6 +50,11 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 300)]
     pub slow_ticks: u32,
 }
+
+/// Batches of the in-process figure (the median is reported).
+const INPROC_BATCHES: usize = 5;
+/// The fewest ticks of one in-process batch (about 20 ms on one core).
+const INPROC_MIN_BATCH: usize = 30_000;
 
 /// Times every `Sensor` exchange of a run (when `timing`; else it only measures the
 /// encoded frame's length).
@@ -116,15 +123,23 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
     };
     // A run ends when the last light is out (about 3,000 ticks here), so the
     // in-process figure runs the same run again on the same board (a new handshake
-    // each time) until `--ticks` ticks are done: long enough to time.
-    let t = Instant::now();
-    let mut done = 0usize;
-    while done < args.ticks as usize {
-        let r = link::run(&mut inproc, &spec, &opts).map_err(|e| format!("inproc: {e}"))?;
-        done += r.signals.len().max(1);
+    // each time) until a batch of at least `--ticks` (and `INPROC_MIN_BATCH`) ticks is
+    // done, `INPROC_BATCHES` times; the figure is the median batch (a shared machine
+    // slows some batches, never speeds one up).
+    let batch_ticks = (args.ticks as usize).max(INPROC_MIN_BATCH);
+    let mut batches = Vec::with_capacity(INPROC_BATCHES);
+    for _ in 0..INPROC_BATCHES {
+        let t = Instant::now();
+        let mut done = 0usize;
+        while done < batch_ticks {
+            let r = link::run(&mut inproc, &spec, &opts).map_err(|e| format!("inproc: {e}"))?;
+            done += r.signals.len().max(1);
+        }
+        batches.push((done as f64, t.elapsed().as_secs_f64()));
     }
-    let dt = t.elapsed().as_secs_f64();
-    let ticks = done as f64;
+    batches.sort_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)));
+    let (ticks, dt) = batches[INPROC_BATCHES / 2];
+    let batch_rates: Vec<f64> = batches.iter().map(|(n, t)| n / t).collect();
     let inproc_tick_us = dt * 1e6 / ticks.max(1.0);
     let payload = inproc.frame_len.max(1);
 
@@ -199,6 +214,7 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         "ticks": ticks,
         "payload_bytes": payload,
         "inproc_ticks_per_s": ticks / dt,
+        "inproc_batches_ticks_per_s": batch_rates,
         "inproc_tick_us": inproc_tick_us,
         "shm_ticks_per_s": shm_tps,
         "shm_rtt_us": shm_rtt,
