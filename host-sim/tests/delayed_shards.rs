@@ -4,51 +4,21 @@
 //! other settings, seeds or shard counts, a shard given twice and a missing shard are
 //! refused with a message.
 
-use host_sim::delayed::experiment::{NetName, NetSpec, Settings, StudyReport};
+use host_sim::delayed::experiment::{Settings, StudyReport};
 use host_sim::delayed::shards::{self, ShardReport};
 use host_sim::delayed::{study1, study2};
 use host_sim::runner::Shard;
 
-/// The smallest study 1 of tests/delayed_study.rs, with 2 seeds: 4 jobs.
+mod common;
+
+/// The smallest study 1 (tests/common), with 2 seeds: 4 jobs.
 fn tiny1() -> Settings {
-    let mut s = Settings::study1();
-    s.nets = vec![NetSpec {
-        net: NetName::Esrn,
-        gain: Some(0.5),
-    }];
-    s.delays = vec![1, 4];
-    s.seeds = 2;
-    s.laterals = vec![-4.0, 4.0];
-    s.train.phase1.epochs = 20;
-    s.train.phase2.epochs = 20;
-    s.tick_limit = 160;
-    s.progress = false;
-    s.jobs = 1;
-    s
+    common::tiny1(2)
 }
 
-/// The smallest study 2 of tests/delayed_study.rs, with 2 seeds: 4 jobs.
+/// The smallest study 2 (tests/common), with 2 seeds: 4 jobs.
 fn tiny2() -> Settings {
-    let mut s = Settings::study2();
-    s.nets = vec![
-        NetSpec {
-            net: NetName::Esrn,
-            gain: Some(0.3),
-        },
-        NetSpec {
-            net: NetName::Narx,
-            gain: None,
-        },
-    ];
-    s.delays = vec![2, 5];
-    s.seeds = 2;
-    s.laterals = vec![0.0];
-    s.train.phase1.epochs = 10;
-    s.train.phase2.epochs = 10;
-    s.tick_limit = 160;
-    s.progress = false;
-    s.jobs = 1;
-    s
+    common::tiny2(2)
 }
 
 type RunShard =

@@ -10,44 +10,14 @@ use host_sim::delayed::task::{DelayedTask, Study, TurnDir};
 use host_sim::delayed::{report, study1, study2};
 use host_sim::link::TransportKind;
 
+mod common;
+
 fn tiny1() -> Settings {
-    let mut s = Settings::study1();
-    s.nets = vec![NetSpec {
-        net: NetName::Esrn,
-        gain: Some(0.5),
-    }];
-    s.delays = vec![1, 4];
-    s.seeds = 1;
-    s.laterals = vec![-4.0, 4.0];
-    s.train.phase1.epochs = 20;
-    s.train.phase2.epochs = 20;
-    s.tick_limit = 160;
-    s.progress = false;
-    s.jobs = 1;
-    s
+    common::tiny1(1)
 }
 
 fn tiny2() -> Settings {
-    let mut s = Settings::study2();
-    s.nets = vec![
-        NetSpec {
-            net: NetName::Esrn,
-            gain: Some(0.3),
-        },
-        NetSpec {
-            net: NetName::Narx,
-            gain: None,
-        },
-    ];
-    s.delays = vec![2, 5];
-    s.seeds = 1;
-    s.laterals = vec![0.0];
-    s.train.phase1.epochs = 10;
-    s.train.phase2.epochs = 10;
-    s.tick_limit = 160;
-    s.progress = false;
-    s.jobs = 1;
-    s
+    common::tiny2(1)
 }
 
 #[test]

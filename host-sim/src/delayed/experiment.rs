@@ -710,13 +710,34 @@ pub struct StudyReport {
     pub depth: Vec<Depth>,
 }
 
+/// `v` as pretty JSON with a trailing newline (deterministic).
+pub(crate) fn json_text<T: Serialize>(v: &T) -> String {
+    // Serialising plain data cannot fail.
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// Writes `text` to `dest` (`-` = stdout).
+///
+/// # Errors
+/// A message naming the file.
+pub(crate) fn write_text(text: &str, dest: &str) -> Result<(), DelayedError> {
+    if dest == "-" {
+        let mut out = std::io::stdout().lock();
+        out.write_all(text.as_bytes())
+            .and_then(|()| out.flush())
+            .map_err(|e| DelayedError::Io(format!("cannot write JSON to stdout: {e}")))
+    } else {
+        std::fs::write(dest, text)
+            .map_err(|e| DelayedError::Io(format!("cannot write {dest}: {e}")))
+    }
+}
+
 impl StudyReport {
     /// The JSON text (pretty, trailing newline; deterministic).
     pub fn to_json(&self) -> String {
-        // Serialising plain data cannot fail.
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        json_text(self)
     }
 
     /// Writes the JSON to `dest` (`-` = stdout).
@@ -724,16 +745,7 @@ impl StudyReport {
     /// # Errors
     /// A message naming the file.
     pub fn write_json(&self, dest: &str) -> Result<(), DelayedError> {
-        let text = self.to_json();
-        if dest == "-" {
-            let mut out = std::io::stdout().lock();
-            out.write_all(text.as_bytes())
-                .and_then(|()| out.flush())
-                .map_err(|e| DelayedError::Io(format!("cannot write JSON to stdout: {e}")))
-        } else {
-            std::fs::write(dest, text)
-                .map_err(|e| DelayedError::Io(format!("cannot write {dest}: {e}")))
-        }
+        write_text(&self.to_json(), dest)
     }
 
     /// The points of one net and gain, by delay.

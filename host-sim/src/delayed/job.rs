@@ -11,7 +11,7 @@ use crate::report::ShardInfo;
 use crate::runner::Shard;
 
 use super::closed_loop::TestOutcome;
-use super::experiment::{DelayedError, JobOutput, StudyReport};
+use super::experiment::{DelayedError, JobOutput, StudyReport, json_text, write_text};
 
 /// One job's raw outcomes, as a shard's JSON carries them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,10 +78,7 @@ impl ShardReport {
 
     /// The JSON text (pretty, trailing newline; deterministic).
     pub fn to_json(&self) -> String {
-        // Serialising plain data cannot fail.
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        json_text(self)
     }
 
     /// Writes the JSON to `dest` (`-` = stdout).
@@ -89,17 +86,7 @@ impl ShardReport {
     /// # Errors
     /// A message naming the file.
     pub fn write_json(&self, dest: &str) -> Result<(), DelayedError> {
-        let text = self.to_json();
-        if dest == "-" {
-            use std::io::Write;
-            let mut out = std::io::stdout().lock();
-            out.write_all(text.as_bytes())
-                .and_then(|()| out.flush())
-                .map_err(|e| DelayedError::Io(format!("cannot write JSON to stdout: {e}")))
-        } else {
-            std::fs::write(dest, text)
-                .map_err(|e| DelayedError::Io(format!("cannot write {dest}: {e}")))
-        }
+        write_text(&self.to_json(), dest)
     }
 
     /// Parses a shard's (or a study's) JSON.
