@@ -147,7 +147,7 @@ fn control_loop_runs_10000_ticks_of_every_controller_on_a_64k_stack_without_allo
                 let r = link::run(&mut chan, &spec, &opts)
                     .unwrap_or_else(|err| panic!("{}: {err}", v.name));
                 assert!(r.clean_shutdown, "{}: no Shutdown answer", v.name);
-                ticks += r.signals.len();
+                ticks += r.ticks_run as usize;
                 index += 1;
             }
             drop(chan);

@@ -133,7 +133,7 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         let mut done = 0usize;
         while done < batch_ticks {
             let r = link::run(&mut inproc, &spec, &opts).map_err(|e| format!("inproc: {e}"))?;
-            done += r.signals.len().max(1);
+            done += (r.ticks_run as usize).max(1);
         }
         batches.push((done as f64, t.elapsed().as_secs_f64()));
     }
@@ -163,7 +163,7 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         };
         let t0 = Instant::now();
         let r = link::run(&mut t, &spec, &opts).map_err(|e| format!("shm {name}: {e}"))?;
-        let tps = r.signals.len() as f64 / t0.elapsed().as_secs_f64();
+        let tps = f64::from(r.ticks_run) / t0.elapsed().as_secs_f64();
         drop(t.inner);
         let s = RttStats::from_samples(&t.rtts);
         let cfg = LinkConfig::unique("bench-base").with_wait(wait);
@@ -240,7 +240,7 @@ fn timed_run<T: Transport>(
     let t0 = Instant::now();
     let r = link::run(&mut t, spec, opts).map_err(|e| format!("{name}: {e}"))?;
     let secs = t0.elapsed().as_secs_f64();
-    let ticks = r.signals.len() as f64;
+    let ticks = f64::from(r.ticks_run);
     Ok(serde_json::json!({
         "ticks": ticks,
         "ticks_per_s": ticks / secs.max(1e-9),

@@ -22,6 +22,7 @@ fn opts(ticks: u32) -> RunOptions {
         tick_limit: ticks,
         record_trajectory: true,
         record_motor: true,
+        record_ticks: true,
         ..RunOptions::default()
     }
 }
@@ -315,6 +316,7 @@ fn dwell_goal_on_the_track_counts_consecutive_ticks_near_the_light() {
         tick_limit: 3000,
         stop_on_success: false,
         record_trajectory: true,
+        record_ticks: true,
         goal: Goal::Dwell {
             light: 0,
             ticks: 10,

@@ -153,6 +153,7 @@ pub fn spec(exp: &str, variant: &str, index: u32, ticks: u32) -> (RunSpec, RunOp
     let mut opts = experiments::run_options(&e, limit.min(ticks), None);
     opts.record_trajectory = true;
     opts.record_motor = true;
+    opts.record_ticks = true;
     opts.stop_on_success = false;
     (spec, opts)
 }

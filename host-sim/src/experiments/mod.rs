@@ -214,6 +214,8 @@ pub fn run_options(exp: &Experiment, tick_limit: u32, checkpoint_every: Option<u
         stop_on_success: exp.stop_on_success,
         record_trajectory: false,
         record_motor: false,
+        record_ticks: false,
+        curve_bucket: exp.curve_bucket,
         checkpoint_every,
         max_restarts: 3,
         goal: exp.goal,
@@ -253,23 +255,20 @@ pub fn run_one(
 /// Summarises one run for the report.
 pub fn record_of(index: u32, seed: u64, r: &RunResult, bucket: u32, modules: usize) -> RunRecord {
     let (reward, punish) = r.curve(bucket);
-    let mut module_ticks = vec![0u32; modules];
-    for &m in &r.modules {
-        if let Some(c) = module_ticks.get_mut(usize::from(m)) {
-            *c += 1;
-        }
-    }
+    let module_ticks = (0..modules)
+        .map(|m| r.module_ticks.get(m).copied().unwrap_or(0))
+        .collect();
     RunRecord {
         index,
         seed,
         success: r.success,
         ticks: r.ticks,
-        ticks_run: u32::try_from(r.signals.len()).unwrap_or(u32::MAX),
+        ticks_run: r.ticks_run,
         furthest_light: r.furthest_light,
         light_ticks: r.light_ticks.clone(),
         bumps: r.bumps,
         module_ticks,
-        punished_by: punished_by(&r.verdicts),
+        punished_by: r.punished_by,
         reward_curve: reward,
         punish_curve: punish,
         restarts: u32::try_from(r.faults.len()).unwrap_or(u32::MAX),

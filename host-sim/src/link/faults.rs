@@ -346,6 +346,7 @@ mod tests {
         let mut opts = experiments::run_options(&e, limit.min(ticks), None);
         opts.stop_on_success = false;
         opts.record_motor = true;
+        opts.record_ticks = true;
         (spec, opts)
     }
 

@@ -175,7 +175,7 @@ mod tests {
             })
         };
         assert_eq!(words(&direct), words(&bytes), "{what}");
-        a.map(|r| r.signals.len() as u32)
+        a.map(|r| r.ticks_run)
     }
 
     #[test]
@@ -185,6 +185,7 @@ mod tests {
             stop_on_success: false,
             record_trajectory: true,
             record_motor: true,
+            record_ticks: true,
             checkpoint_every: Some(97),
             ..RunOptions::default()
         };

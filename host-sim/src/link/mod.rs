@@ -34,6 +34,7 @@
 
 pub mod faults;
 pub mod inproc;
+pub mod record;
 pub mod shm;
 pub mod stream;
 
@@ -50,6 +51,7 @@ use protocol::{
 };
 
 use crate::world::{Pose, Sim, StepOutcome, Task, World};
+use record::{RecMark, Recorder, TickRecord};
 
 /// Why a transport could not deliver a request or bring back its reply.
 #[derive(Clone, Debug, PartialEq)]
@@ -305,6 +307,9 @@ impl RunSpec {
     }
 }
 
+/// [`RunOptions::curve_bucket`] by default.
+pub const DEFAULT_CURVE_BUCKET: u32 = 250;
+
 /// How to run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunOptions {
@@ -313,10 +318,16 @@ pub struct RunOptions {
     /// When the goal is met: stop (true) or go on to the tick limit (false; learning
     /// curves over the whole budget).
     pub stop_on_success: bool,
-    /// Keep the trajectory (tick, x, y, heading after every step, plus the start).
+    /// Keep the trajectory (tick, x, y, heading after every step, plus the start; at
+    /// most [`record::MAX_TRAJECTORY_POINTS`], thinned evenly beyond).
     pub record_trajectory: bool,
     /// Keep the motor bits of every tick.
     pub record_motor: bool,
+    /// Keep the per-tick signals, modules and verdicts ([`RunResult::signals`], …);
+    /// without it a run keeps only its summaries, whose size does not grow per tick.
+    pub record_ticks: bool,
+    /// Ticks per bucket of the learning curves ([`RunResult::reward_curve`]).
+    pub curve_bucket: u32,
     /// Download a checkpoint of the controller every this many ticks (`None`: never).
     pub checkpoint_every: Option<u32>,
     /// Restarts allowed per run after a lost or silent board.
@@ -332,6 +343,8 @@ impl Default for RunOptions {
             stop_on_success: true,
             record_trajectory: false,
             record_motor: false,
+            record_ticks: false,
+            curve_bucket: DEFAULT_CURVE_BUCKET,
             checkpoint_every: None,
             max_restarts: 3,
             goal: Goal::FinalLight,
@@ -378,11 +391,27 @@ pub struct RunResult {
     pub furthest_light: u32,
     /// `light_ticks[i]`: ticks stepped when light `i` went out.
     pub light_ticks: Vec<u32>,
-    /// The reinforcement signal the learner used on each tick (−1, 0, +1).
+    /// Ticks stepped in all (more than `ticks` when the run went on after success).
+    pub ticks_run: u32,
+    /// Ticks each module / expert drove, by module index (as long as the highest
+    /// index reported + 1).
+    pub module_ticks: Vec<u32>,
+    /// Ticks on which each critic policy (touch, range, light) punished.
+    pub punished_by: [u32; 3],
+    /// Ticks per bucket of the curves.
+    pub curve_bucket: u32,
+    /// Rewards per bucket of `curve_bucket` ticks.
+    pub reward_curve: Vec<u32>,
+    /// Punishments per bucket of `curve_bucket` ticks.
+    pub punish_curve: Vec<u32>,
+    /// The reinforcement signal the learner used on each tick (−1, 0, +1); empty
+    /// unless [`RunOptions::record_ticks`].
     pub signals: Vec<i8>,
-    /// The module / expert that drove each tick (`u8::MAX`: none reported).
+    /// The module / expert that drove each tick (`u8::MAX`: none reported); empty
+    /// unless [`RunOptions::record_ticks`].
     pub modules: Vec<u8>,
-    /// The critic's three verdicts (touch, range, light; −1, 0, +1) on each tick.
+    /// The critic's three verdicts (touch, range, light; −1, 0, +1) on each tick;
+    /// empty unless [`RunOptions::record_ticks`].
     pub verdicts: Vec<[i8; 3]>,
     /// Steps that bumped into a solid.
     pub bumps: u32,
@@ -406,8 +435,16 @@ pub struct RunResult {
 }
 
 impl RunResult {
-    /// Reward and punishment counts per bucket of `bucket` ticks.
+    /// Reward and punishment counts per bucket of `bucket` ticks: the run's own curves
+    /// (a multiple of [`RunResult::curve_bucket`] joins them), else from the per-tick
+    /// signals ([`RunOptions::record_ticks`]); empty when neither can give it.
     pub fn curve(&self, bucket: u32) -> (Vec<u32>, Vec<u32>) {
+        let own = self.curve_bucket.max(1);
+        if self.signals.is_empty() && bucket.max(1).is_multiple_of(own) {
+            let k = (bucket.max(1) / own) as usize;
+            let join = |c: &[u32]| c.chunks(k).map(|x| x.iter().sum()).collect();
+            return (join(&self.reward_curve), join(&self.punish_curve));
+        }
         let b = bucket.max(1) as usize;
         let n = self.signals.len().div_ceil(b);
         let mut rew = vec![0u32; n];
@@ -706,52 +743,6 @@ struct Checkpoint {
     rec: RecMark,
 }
 
-/// The driver's per-run record (grows by one entry per tick; rolled back by length).
-#[derive(Clone, Debug, Default)]
-struct Recorder {
-    signals: Vec<i8>,
-    modules: Vec<u8>,
-    verdicts: Vec<[i8; 3]>,
-    bumped: Vec<bool>,
-    motor: Vec<u8>,
-    trajectory: Vec<TrajPoint>,
-    light_ticks: Vec<u32>,
-    dwell: u32,
-    success_tick: Option<u32>,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct RecMark {
-    ticks: usize,
-    trajectory: usize,
-    lights: usize,
-    dwell: u32,
-    success_tick: Option<u32>,
-}
-
-impl Recorder {
-    fn mark(&self) -> RecMark {
-        RecMark {
-            ticks: self.signals.len(),
-            trajectory: self.trajectory.len(),
-            lights: self.light_ticks.len(),
-            dwell: self.dwell,
-            success_tick: self.success_tick,
-        }
-    }
-    fn rollback(&mut self, m: &RecMark) {
-        self.signals.truncate(m.ticks);
-        self.modules.truncate(m.ticks);
-        self.verdicts.truncate(m.ticks);
-        self.bumped.truncate(m.ticks);
-        self.motor.truncate(m.ticks);
-        self.trajectory.truncate(m.trajectory);
-        self.light_ticks.truncate(m.lights);
-        self.dwell = m.dwell;
-        self.success_tick = m.success_tick;
-    }
-}
-
 fn traj_point(sim: &Sim) -> TrajPoint {
     let p = sim.pose();
     TrajPoint {
@@ -880,10 +871,13 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
         let hello = spec.hello();
         let ack = handshake(transport, &hello)?;
         let sim = Sim::new(&spec.world, spec.sim_seed);
-        let mut rec = Recorder::default();
-        if opts.record_trajectory {
-            rec.trajectory.push(traj_point(&sim));
-        }
+        let mut rec = Recorder::new(
+            opts.curve_bucket,
+            opts.record_ticks,
+            opts.record_motor,
+            opts.record_trajectory,
+        );
+        rec.push_point(traj_point(&sim));
         Ok(Driver {
             transport,
             spec,
@@ -940,17 +934,17 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
     fn step_world(&mut self, motor: &MotorCommand) -> StepOutcome {
         let tel = &motor.telemetry;
         let rec = &mut self.rec;
-        rec.signals.push(tel.signal.clamp(-1, 1));
-        rec.modules.push(tel.module.unwrap_or(u8::MAX));
         let v = |i: usize| tel.reinforcement.get(i).map_or(0, |r| (*r).clamp(-1, 1));
-        rec.verdicts.push([v(0), v(1), v(2)]);
-        rec.motor.push(motor.motor);
         let out = self.sim.step(motor.motor);
-        rec.bumped.push(out.bumped);
+        rec.push(&TickRecord {
+            signal: tel.signal.clamp(-1, 1),
+            module: tel.module.unwrap_or(u8::MAX),
+            verdicts: [v(0), v(1), v(2)],
+            motor: motor.motor,
+            bumped: out.bumped,
+        });
         self.tick += 1;
-        if self.opts.record_trajectory {
-            rec.trajectory.push(traj_point(&self.sim));
-        }
+        rec.push_point(traj_point(&self.sim));
         if out.extinguished.is_some() {
             rec.light_ticks.push(self.tick);
         }
@@ -1041,14 +1035,7 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             }
             None => {
                 self.sim = Sim::new(&self.spec.world, self.spec.sim_seed);
-                let keep_start = usize::from(self.opts.record_trajectory);
-                self.rec.rollback(&RecMark {
-                    ticks: 0,
-                    trajectory: keep_start,
-                    lights: 0,
-                    dwell: 0,
-                    success_tick: None,
-                });
+                self.rec.rollback(&RecMark::start());
             }
         }
         self.tick = restored_to;
@@ -1064,19 +1051,27 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             (Some(now), Some(then)) => Some(now.since(&then)),
             (now, _) => now,
         };
-        let rec = self.rec;
+        let mut rec = self.rec;
+        rec.finish_trajectory(traj_point(&self.sim));
+        let per_tick = rec.per_tick.unwrap_or_default();
         RunResult {
             ticks: rec.success_tick.unwrap_or(self.tick),
             success: rec.success_tick.is_some(),
             success_tick: rec.success_tick,
             furthest_light: u32::try_from(self.sim.lights_extinguished()).unwrap_or(u32::MAX),
             light_ticks: rec.light_ticks,
-            bumps: u32::try_from(rec.bumped.iter().filter(|b| **b).count()).unwrap_or(u32::MAX),
-            signals: rec.signals,
-            modules: rec.modules,
-            verdicts: rec.verdicts,
-            motor: self.opts.record_motor.then_some(rec.motor),
-            trajectory: self.opts.record_trajectory.then_some(rec.trajectory),
+            ticks_run: rec.ticks,
+            module_ticks: rec.module_ticks,
+            punished_by: rec.punished_by,
+            curve_bucket: rec.bucket,
+            reward_curve: rec.reward,
+            punish_curve: rec.punish,
+            bumps: rec.bumps,
+            signals: per_tick.signals,
+            modules: per_tick.modules,
+            verdicts: per_tick.verdicts,
+            motor: rec.motor,
+            trajectory: rec.trajectory,
             faults: self.faults,
             checkpoints: self.checkpoints,
             transport: self.transport.name().to_string(),
