@@ -39,8 +39,10 @@ pub struct DelayedArgs {
     /// delayed-1/2: enhanced-SRN gains γ, comma-separated (default 0.1,0.3,0.5,0.7,0.9).
     #[arg(long, value_delimiter = ',', value_name = "G,…")]
     pub gains: Option<Vec<f32>>,
-    /// delayed-1/2: training seeds per point (default: study 1 3, study 2 2).
-    #[arg(long, value_name = "N")]
+    /// delayed-1/2: training seeds per point (default: study 1 3, study 2 2; 1 to
+    /// 100,000).
+    #[arg(long, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_RUNS)))]
     pub seeds: Option<u32>,
     /// delayed-1/2: test start offsets right of the aisle centre (default -8,-4,0,4,8;
     /// write `--laterals=-8,0,8`).
@@ -307,6 +309,12 @@ fn nets(args: &ExperimentArgs, study2: bool) -> Result<Vec<NetSpec>, DelayedErro
 /// Bad options, a failed run, or outputs that cannot be written.
 pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
     let s = settings(args)?;
+    super::experiment::Outputs {
+        out: args.out.clone(),
+        json: args.json.clone(),
+    }
+    .check()
+    .map_err(|e| DelayedError::Usage(e.to_string()))?;
     if args.transport.is_external() && !args.delayed.direct {
         // Fail fast with the transport's own message if it is not available.
         drop(
@@ -325,7 +333,13 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
         report.write_json(j)?;
     }
     if let Some(dir) = &args.out {
-        report::write_dir(&report, &s, dir, secs)?;
+        report::write_dir(&report, &s, dir, secs).map_err(|e| {
+            DelayedError::Io(crate::outputs::with_fallback(
+                e.to_string(),
+                &report.to_json(),
+                &report.experiment,
+            ))
+        })?;
     }
     if args.json.as_deref() != Some("-") {
         print!("{}", report::summary_table(&report));

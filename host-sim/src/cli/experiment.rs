@@ -29,7 +29,10 @@ impl ExperimentArgs {
             runs: self.runs,
             seed: self.seed,
             tick_limit: self.tick_limit,
-            jobs: self.jobs.unwrap_or_else(default_jobs).max(1),
+            jobs: self
+                .jobs
+                .unwrap_or_else(|| default_jobs().min(crate::limits::MAX_JOBS as usize))
+                .max(1),
             shard: self.shard.unwrap_or(Shard::WHOLE),
             world: self.world.clone(),
             variants: self.variants.clone(),
@@ -52,7 +55,14 @@ pub fn emit(exp: &Experiment, report: &Report, outputs: &Outputs) -> Result<(), 
         crate::report::json::write(report, j).map_err(ExperimentError::Io)?;
     }
     if let Some(dir) = &outputs.out {
-        experiments::write_dir(exp, report, dir)?;
+        experiments::write_dir(exp, report, dir).map_err(|e| {
+            let text = crate::report::json::to_string(report);
+            ExperimentError::Io(crate::outputs::with_fallback(
+                e.to_string(),
+                &text,
+                &report.experiment,
+            ))
+        })?;
     }
     if outputs.json.as_deref() != Some("-") {
         print!("{}", crate::report::markdown::summary_table(exp, report));
@@ -63,6 +73,23 @@ pub fn emit(exp: &Experiment, report: &Report, outputs: &Outputs) -> Result<(), 
     Ok(())
 }
 
+impl Outputs {
+    /// Checks `--json` and `--out` (creating the directory) before any work
+    /// ([`crate::outputs`]).
+    ///
+    /// # Errors
+    /// [`ExperimentError::Usage`] naming the option, the path and what is wrong.
+    pub fn check(&self) -> Result<(), ExperimentError> {
+        if let Some(j) = &self.json {
+            crate::outputs::check_json(j).map_err(ExperimentError::Usage)?;
+        }
+        if let Some(d) = &self.out {
+            crate::outputs::check_dir(d).map_err(ExperimentError::Usage)?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs `host-sim experiment` for the thesis' studies (not the delayed ones).
 ///
 /// # Errors
@@ -71,17 +98,15 @@ pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
     let exp = experiments::experiment(&args.name)
         .ok_or_else(|| ExperimentError::Usage(format!("unknown experiment {}", args.name)))?;
     let settings = args.settings()?;
+    let outputs = Outputs {
+        out: args.out.clone(),
+        json: args.json.clone(),
+    };
+    outputs.check()?;
     let t0 = std::time::Instant::now();
     let report = experiments::run(&exp, &settings)?;
     let elapsed = t0.elapsed();
-    emit(
-        &exp,
-        &report,
-        &Outputs {
-            out: args.out.clone(),
-            json: args.json.clone(),
-        },
-    )?;
+    emit(&exp, &report, &outputs)?;
     if !args.quiet {
         eprintln!(
             "{}: {} runs in {:.2} s ({} jobs, transport {})",
@@ -101,6 +126,11 @@ pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
 /// # Errors
 /// Unreadable or mismatched reports, or outputs that cannot be written.
 pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
+    let outputs = Outputs {
+        out: args.out.clone(),
+        json: args.json.clone(),
+    };
+    outputs.check()?;
     // Shards of a delayed study (detected from the first file's `experiment`).
     if args
         .files
@@ -121,12 +151,5 @@ pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
             merged.experiment
         ))
     })?;
-    emit(
-        &exp,
-        &merged,
-        &Outputs {
-            out: args.out.clone(),
-            json: args.json.clone(),
-        },
-    )
+    emit(&exp, &merged, &outputs)
 }

@@ -106,26 +106,29 @@ pub struct ExperimentArgs {
         crate::experiments::NAMES.iter().chain(delayed::NAMES.iter()).copied()
     ))]
     pub name: String,
-    /// Runs per variant.
-    #[arg(long, default_value_t = 12)]
+    /// Runs per variant (1 to 100,000; every bound: docs/EXPERIMENTS.md "Bounds").
+    #[arg(long, default_value_t = 12,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_RUNS)))]
     pub runs: u32,
     /// Master seed (each run's seed derives from it, the variant name and the run index).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Ticks after which a run that has not met its goal fails (default: the world's
-    /// max_ticks, else 10,000; meeden: 5,000).
-    #[arg(long)]
+    /// max_ticks, else 10,000; meeden: 5,000; 1 to 1,000,000,000).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_TICK_LIMIT)))]
     pub tick_limit: Option<u32>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
+    /// Worker threads (default: all cores; 1 to 256).
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=crate::limits::MAX_JOBS))]
     pub jobs: Option<usize>,
     /// Run only shard i of n (runs whose global index % n == i); join with merge-results.
     #[arg(long, value_name = "i/n")]
     pub shard: Option<crate::runner::Shard>,
-    /// Write report.md, runs.csv, report.json and the pictures into DIR.
+    /// Write report.md, runs.csv, report.json and the pictures into DIR (created;
+    /// checked writable before the runs start).
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
-    /// Write the JSON report to FILE (`-` = stdout; then the table is not printed).
+    /// Write the JSON report to FILE (`-` = stdout; then the table is not printed);
+    /// checked writable before the runs start.
     #[arg(long, value_name = "FILE")]
     pub json: Option<String>,
     /// World: a built-in name or a world file (default: the experiment's).
@@ -137,8 +140,10 @@ pub struct ExperimentArgs {
     /// Only these variants (comma-separated).
     #[arg(long, value_delimiter = ',')]
     pub variants: Option<Vec<String>>,
-    /// Download a controller checkpoint every N ticks (fault recovery).
-    #[arg(long, value_name = "N")]
+    /// Download a controller checkpoint every N ticks (fault recovery; 1 to
+    /// 1,000,000,000).
+    #[arg(long, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_CHECKPOINT_EVERY)))]
     pub checkpoint_every: Option<u32>,
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
     /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
@@ -156,8 +161,9 @@ pub struct ExperimentArgs {
 /// `host-sim merge-results A.json B.json … [--out DIR] [--json FILE]`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MergeArgs {
-    /// Shard reports (`--json` outputs of `experiment … --shard i/n`).
-    #[arg(required = true)]
+    /// Shard reports (`--json` outputs of `experiment … --shard i/n`; at most 1 GiB
+    /// each, at most 10,000 files).
+    #[arg(required = true, num_args = 1..=10_000)]
     pub files: Vec<std::path::PathBuf>,
     /// Write the merged report's files into DIR (as `experiment --out`).
     #[arg(long, value_name = "DIR")]

@@ -14,8 +14,6 @@
 //! 2: net, seed index), so `--shard i/n` takes the jobs whose number `% n == i`
 //! ([`crate::runner::shard_runs`]); [`super::shards`] joins the shards again.
 
-use std::io::Write;
-
 use firmware::controllers::ConfigError;
 use firmware::controllers::delayed::{Delayed, DelayedKind, NetConfig};
 use firmware::rng::Rng;
@@ -723,15 +721,7 @@ pub(crate) fn json_text<T: Serialize>(v: &T) -> String {
 /// # Errors
 /// A message naming the file.
 pub(crate) fn write_text(text: &str, dest: &str) -> Result<(), DelayedError> {
-    if dest == "-" {
-        let mut out = std::io::stdout().lock();
-        out.write_all(text.as_bytes())
-            .and_then(|()| out.flush())
-            .map_err(|e| DelayedError::Io(format!("cannot write JSON to stdout: {e}")))
-    } else {
-        std::fs::write(dest, text)
-            .map_err(|e| DelayedError::Io(format!("cannot write {dest}: {e}")))
-    }
+    crate::outputs::write_text(text, dest, "delayed").map_err(DelayedError::Io)
 }
 
 impl StudyReport {

@@ -102,8 +102,7 @@ impl ShardReport {
     /// # Errors
     /// The file cannot be read or parsed (the message names it).
     pub fn read(path: &Path) -> Result<ShardReport, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = crate::limits::read_result_file(path)?;
         Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 }

@@ -23,7 +23,7 @@ use super::{study1, study2};
 /// Whether the JSON file at `path` is a delayed study's report (its `experiment` is
 /// `delayed-1` or `delayed-2`); `false` when it cannot be read.
 pub fn is_delayed_report(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    crate::limits::read_result_file(path)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| {

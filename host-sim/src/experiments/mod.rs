@@ -158,6 +158,17 @@ pub fn resolve_world(
             "--tick-limit must be at least 1".into(),
         ));
     }
+    if limit > crate::limits::MAX_TICK_LIMIT {
+        return Err(ExperimentError::Usage(format!(
+            "tick limit {limit} (from {}) is above the bound {} (docs/EXPERIMENTS.md \"Bounds\")",
+            if tick_limit.is_some() {
+                "--tick-limit".to_string()
+            } else {
+                format!("the max_ticks of world {name}")
+            },
+            crate::limits::MAX_TICK_LIMIT
+        )));
+    }
     let mut d = w.desc().clone();
     d.max_ticks = None;
     let w = World::from_desc(d).map_err(|errs| {
@@ -333,6 +344,13 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     if s.runs == 0 {
         return Err(ExperimentError::Usage("--runs must be at least 1".into()));
     }
+    if s.runs > crate::limits::MAX_RUNS {
+        return Err(ExperimentError::Usage(format!(
+            "--runs {}: at most {} runs per variant (docs/EXPERIMENTS.md \"Bounds\")",
+            s.runs,
+            crate::limits::MAX_RUNS
+        )));
+    }
     let (world, tick_limit) = resolve_world(exp, s.world.as_deref(), s.tick_limit)?;
     let variants: Vec<Variant> = select_variants(exp, s.variants.as_deref())?
         .into_iter()
@@ -343,6 +361,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         })
         .collect();
     let variants: Vec<&Variant> = variants.iter().collect();
+    check_report_size(s.runs, variants.len(), tick_limit, exp.curve_bucket)?;
     // fail fast on an unavailable transport
     drop(s.transport.open().map_err(ExperimentError::Transport)?);
     let opts = run_options(exp, tick_limit, s.checkpoint_every);
@@ -385,6 +404,34 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         }),
         variants: vreports,
     })
+}
+
+/// Refuses an experiment whose report would hold more learning-curve buckets than
+/// [`crate::limits::MAX_REPORT_BUCKETS`] (all shards together: `merge-results` holds
+/// them all).
+///
+/// # Errors
+/// [`ExperimentError::Usage`] with the figures and what to lower.
+pub fn check_report_size(
+    runs: u32,
+    variants: usize,
+    tick_limit: u32,
+    curve_bucket: u32,
+) -> Result<(), ExperimentError> {
+    let per_run = u64::from(tick_limit).div_ceil(u64::from(curve_bucket.max(1)));
+    let total = u64::from(runs)
+        .saturating_mul(variants as u64)
+        .saturating_mul(per_run);
+    if total > crate::limits::MAX_REPORT_BUCKETS {
+        return Err(ExperimentError::Usage(format!(
+            "--runs {runs} × {variants} variants × {per_run} curve buckets per run (tick limit \
+             {tick_limit} / {curve_bucket}) = {total} learning-curve buckets: more than a report \
+             holds ({}; docs/EXPERIMENTS.md \"Bounds\"); lower --runs, --tick-limit or select \
+             fewer --variants",
+            crate::limits::MAX_REPORT_BUCKETS
+        )));
+    }
+    Ok(())
 }
 
 /// The goal in words (the report's `goal` field).

@@ -1,6 +1,5 @@
 //! The report as JSON (pretty-printed, one trailing newline; deterministic).
 
-use std::io::Write;
 use std::path::Path;
 
 use super::Report;
@@ -13,20 +12,13 @@ pub fn to_string(r: &Report) -> String {
     s
 }
 
-/// Writes the report to `dest`: a path, or `-` for stdout.
+/// Writes the report to `dest`: a path, or `-` for stdout ([`crate::outputs::write_text`]:
+/// through a temporary file, and saved elsewhere if the write fails).
 ///
 /// # Errors
-/// A message naming the file.
+/// A message naming the file and where the report went instead.
 pub fn write(r: &Report, dest: &str) -> Result<(), String> {
-    let text = to_string(r);
-    if dest == "-" {
-        let mut out = std::io::stdout().lock();
-        out.write_all(text.as_bytes())
-            .and_then(|()| out.flush())
-            .map_err(|e| format!("cannot write JSON to stdout: {e}"))
-    } else {
-        std::fs::write(dest, text).map_err(|e| format!("cannot write {dest}: {e}"))
-    }
+    crate::outputs::write_text(&to_string(r), dest, &r.experiment)
 }
 
 /// Reads a report written by [`write()`].
@@ -34,8 +26,7 @@ pub fn write(r: &Report, dest: &str) -> Result<(), String> {
 /// # Errors
 /// A message naming the file and what is wrong.
 pub fn read(path: &Path) -> Result<Report, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = crate::limits::read_result_file(path)?;
     parse(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 

@@ -898,7 +898,7 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
         return e.0;
     }
     check_constants(&mut e, d);
-    if !check_radius(&mut e, d) {
+    if !check_radius(&mut e, d) || !check_counts(&mut e, d) {
         return e.0;
     }
     for o in &d.objects {
@@ -955,6 +955,51 @@ fn check_size(e: &mut Problems, d: &WorldDesc) -> bool {
         );
     }
     ok
+}
+
+/// Objects and vertices within their bounds ([`crate::limits`]; false: the objects
+/// are not checked further, so a huge world is refused at once).
+fn check_counts(e: &mut Problems, d: &WorldDesc) -> bool {
+    use crate::limits::{MAX_OBJECTS, MAX_POLYGON_VERTICES, MAX_WORLD_VERTICES};
+    let before = e.0.len();
+    if let Some(o) = d.objects.get(MAX_OBJECTS) {
+        e.err(
+            o.line,
+            keyword(o),
+            format!(
+                "too many objects: {} (at most {MAX_OBJECTS} per world)",
+                d.objects.len()
+            ),
+        );
+    }
+    let mut total = 0usize;
+    for o in &d.objects {
+        let n = match &o.shape {
+            Shape::Wall { .. } => 2,
+            Shape::Polygon(p) => p.len(),
+            Shape::Rect { .. } => 4,
+        };
+        if n > MAX_POLYGON_VERTICES {
+            e.err(
+                o.line,
+                "vertices",
+                format!("a polygon of {n} vertices (at most {MAX_POLYGON_VERTICES})"),
+            );
+        }
+        total = total.saturating_add(n);
+        if total > MAX_WORLD_VERTICES {
+            e.err(
+                o.line,
+                "vertices",
+                format!(
+                    "the objects up to this one have {total} vertices (at most \
+                     {MAX_WORLD_VERTICES} per world)"
+                ),
+            );
+            break;
+        }
+    }
+    e.0.len() == before
 }
 
 /// Every constant finite and in its range.

@@ -193,8 +193,49 @@ pub fn polygon_area(pts: &[V2]) -> f64 {
 }
 
 /// Whether any two non-adjacent edges of the closed polygon intersect. Returns the
-/// indices of the first offending edge pair.
+/// indices of the first offending edge pair (lowest `i`, then lowest `j`).
+///
+/// Polygons of more than 64 vertices are checked on a uniform grid of about `n / 4`
+/// cells ([`SegGrid`]): only edges that share a cell are tested against each other, so
+/// the check is near-linear for polygons whose edges are short next to the polygon
+/// (quadratic only when most edges pass through one cell); the answer is the
+/// brute-force one, pair for pair.
 pub fn polygon_self_intersection(pts: &[V2]) -> Option<(usize, usize)> {
+    let n = pts.len();
+    if n <= 64 {
+        return polygon_self_intersection_brute(pts);
+    }
+    let segs: Vec<Seg> = (0..n).map(|i| Seg::new(pts[i], pts[(i + 1) % n])).collect();
+    let mut min = pts[0];
+    let mut max = pts[0];
+    for p in pts {
+        min = V2::new(min.x.min(p.x), min.y.min(p.y));
+        max = V2::new(max.x.max(p.x), max.y.max(p.y));
+    }
+    let (w, h) = ((max.x - min.x).max(1e-9), (max.y - min.y).max(1e-9));
+    let cell = (4.0 * w * h / n as f64).sqrt().max(w.max(h) / n as f64);
+    let grid = SegGrid::build(&segs, Aabb { min, max }, cell);
+    let mut best: Option<(usize, usize)> = None;
+    for c in 0..grid.nx * grid.ny {
+        let (s, e) = (grid.cell_start[c] as usize, grid.cell_start[c + 1] as usize);
+        let items = &grid.items[s..e];
+        for (k, &a) in items.iter().enumerate() {
+            for &b in &items[k + 1..] {
+                let (i, j) = (a.min(b) as usize, a.max(b) as usize);
+                if j == i + 1 || (i == 0 && j == n - 1) || best.is_some_and(|bp| (i, j) >= bp) {
+                    continue;
+                }
+                if segs[i].intersects(&segs[j]) {
+                    best = Some((i, j));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// [`polygon_self_intersection`] by testing every pair of edges (`n²/2` tests).
+pub fn polygon_self_intersection_brute(pts: &[V2]) -> Option<(usize, usize)> {
     let n = pts.len();
     if n < 4 {
         return None;
@@ -724,6 +765,41 @@ mod tests {
             let b = g.raycast_brute(p, u, 200.0);
             assert_eq!(a.to_bits(), b.to_bits(), "ray {k} from {p:?} dir {u:?}");
         }
+    }
+
+    #[test]
+    fn grid_self_intersection_agrees_with_brute_force() {
+        // pseudo-random polygons: most cross themselves somewhere, some do not
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut crossing = 0;
+        for case in 0..200 {
+            let n = 65 + case % 300;
+            let pts: Vec<V2> = if case % 2 == 0 {
+                // a star-shaped (simple) polygon, jittered radius; a few get a spike
+                (0..n)
+                    .map(|k| {
+                        let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                        let r =
+                            50.0 + 10.0 * rnd() + if case % 6 == 0 && k == 7 { -90.0 } else { 0.0 };
+                        V2::new(100.0 + r * a.cos(), 100.0 + r * a.sin())
+                    })
+                    .collect()
+            } else {
+                (0..n)
+                    .map(|_| V2::new(200.0 * rnd(), 200.0 * rnd()))
+                    .collect()
+            };
+            let want = polygon_self_intersection_brute(&pts);
+            crossing += usize::from(want.is_some());
+            assert_eq!(polygon_self_intersection(&pts), want, "case {case}");
+        }
+        assert!(crossing > 50 && crossing < 200, "{crossing} of 200 cross");
     }
 
     #[test]

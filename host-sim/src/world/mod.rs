@@ -370,9 +370,12 @@ impl World {
     /// Read and validate a world file.
     pub fn load(path: impl AsRef<Path>) -> Result<World, WorldFileError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| WorldFileError::Io {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        let cap = crate::limits::MAX_WORLD_FILE_BYTES;
+        let text = crate::limits::read_capped(path, cap, "world file").map_err(|message| {
+            WorldFileError::Io {
+                path: path.to_path_buf(),
+                message,
+            }
         })?;
         let origin = path.display().to_string();
         World::parse(&text, &origin).map_err(|errors| WorldFileError::Invalid { origin, errors })

@@ -118,9 +118,12 @@ impl Trace {
     /// Read a CSV file.
     pub fn load(path: impl AsRef<Path>) -> Result<Trace, TraceError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| TraceError::Io {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        let cap = crate::limits::MAX_TRACE_FILE_BYTES;
+        let text = crate::limits::read_capped(path, cap, "trace file").map_err(|message| {
+            TraceError::Io {
+                path: path.to_path_buf(),
+                message,
+            }
         })?;
         Trace::parse(&text)
     }
