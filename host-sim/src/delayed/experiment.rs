@@ -302,6 +302,10 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     input: &JobInput<'_, I>,
     build: fn(&ControllerConfig, N) -> Result<Delayed<K>, ConfigError>,
 ) -> Result<JobOutput, DelayedError> {
+    for task in input.tasks {
+        crate::link::layout::check(&task.world, K::KIND, &input.config)
+            .map_err(DelayedError::Usage)?;
+    }
     let nc = NetConfig::from_config(&input.config)?;
     let init = N::create(&mut Rng::new(input.seed), &nc);
     let t = train::train(&init, input.sets[0], input.sets[1], input.train)?;

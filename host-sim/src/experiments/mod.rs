@@ -361,6 +361,10 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         })
         .collect();
     let variants: Vec<&Variant> = variants.iter().collect();
+    for v in &variants {
+        link::layout::check(&world, v.kind, &v.config)
+            .map_err(|e| ExperimentError::Usage(format!("variant {}: {e}", v.name)))?;
+    }
     check_report_size(s.runs, variants.len(), tick_limit, exp.curve_bucket)?;
     // fail fast on an unavailable transport
     drop(s.transport.open().map_err(ExperimentError::Transport)?);
@@ -392,6 +396,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         optimal_ticks: world.optimal_ticks(),
         world: world.name.clone(),
         world_origin: world.origin.clone(),
+        world_hash: world.content_hash(),
         light_count: u32::try_from(world.light_count()).unwrap_or(u32::MAX),
         runs_per_variant: s.runs,
         transport: s.transport.name().to_string(),
@@ -485,6 +490,15 @@ pub fn typical_trajectories(
         .strip_prefix("builtin:")
         .unwrap_or(&r.world_origin);
     let (world, limit) = resolve_world(exp, Some(origin), Some(r.tick_limit))?;
+    if !r.world_hash.is_empty() && world.content_hash() != r.world_hash {
+        return Err(ExperimentError::Usage(format!(
+            "{}: the world changed since the report was written (world_hash {} then, {} now); \
+             its runs cannot be drawn on it",
+            r.world_origin,
+            r.world_hash,
+            world.content_hash()
+        )));
+    }
     let ov = ConfigOverrides::parse(&r.overrides).map_err(ExperimentError::Usage)?;
     let mut traces = Vec::new();
     for v in &r.variants {

@@ -34,6 +34,7 @@
 
 pub mod faults;
 pub mod inproc;
+pub mod layout;
 pub mod record;
 pub mod shm;
 pub mod stream;
@@ -563,6 +564,18 @@ pub fn describe_fault(f: &Fault) -> String {
             d => format!("detail {d}"),
         },
         FaultCode::OutOfSequence => format!("out of sequence (board expected {})", f.detail),
+        FaultCode::BadFrame if f.detail & firmware::control_loop::SHAPE_FAULT != 0 => {
+            let d = f.detail;
+            format!(
+                "the sensor frame carries {} bump, {} range, {} light and {} extra readings, \
+                 which the controller does not read (see `host-sim world check` and \
+                 docs/CONTROLLERS.md)",
+                (d >> 24) & 0x7F,
+                (d >> 16) & 0xFF,
+                (d >> 8) & 0xFF,
+                d & 0xFF
+            )
+        }
         _ => format!("detail {}", f.detail),
     };
     format!("{} at tick {}: {detail}", f.code.name(), f.tick)

@@ -266,6 +266,11 @@ pub struct Report {
     pub world: String,
     /// Where the world came from: `builtin:NAME` or the world file's path.
     pub world_origin: String,
+    /// What the world is ([`crate::world::World::content_hash`]): shards merge when
+    /// their hashes agree, whatever path named the world (absent in reports written
+    /// before it existed: then `world_origin` is compared).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub world_hash: String,
     /// Lights in the world.
     pub light_count: u32,
     /// Runs per variant of the whole experiment (all shards).
@@ -370,9 +375,9 @@ fn same_experiment(first_name: &str, first: &Report, name: &str, r: &Report) -> 
         ),
         (
             "world",
-            r.world == first.world && r.world_origin == first.world_origin,
-            first.world_origin.clone(),
-            r.world_origin.clone(),
+            same_world(first, r),
+            world_text(first),
+            world_text(r),
         ),
         (
             "runs_per_variant",
@@ -423,6 +428,25 @@ fn same_experiment(first_name: &str, first: &Report, name: &str, r: &Report) -> 
         }
     }
     Ok(())
+}
+
+/// Whether two reports ran on one world: by content when both have a hash, else by
+/// name and origin.
+fn same_world(a: &Report, b: &Report) -> bool {
+    if a.world_hash.is_empty() || b.world_hash.is_empty() {
+        a.world == b.world && a.world_origin == b.world_origin
+    } else {
+        a.world_hash == b.world_hash
+    }
+}
+
+/// The world in a message: its origin and hash.
+fn world_text(r: &Report) -> String {
+    if r.world_hash.is_empty() {
+        r.world_origin.clone()
+    } else {
+        format!("{} with world_hash {}", r.world_origin, r.world_hash)
+    }
 }
 
 /// Variant `vi` joined over all shards, its runs in index order.

@@ -330,21 +330,8 @@ pub fn world_shape(world: &World) -> SensorShape {
 /// Whether a controller of `kind` fits `world`'s robot; the difference in words if not.
 pub fn fits(world: &World, kind: ControllerKind, cfg: &ControllerConfig) -> Result<(), String> {
     let c = AnyController::new(kind, cfg, 0).map_err(|e| e.to_string())?;
-    let need = c.sensor_shape();
-    let has = world_shape(world);
-    if need != has {
-        return Err(format!(
-            "it reads {} bump, {} range, {} light, {} extra; the robot has {} bump, {} range, \
-             {} light, {} extra",
-            need.bump,
-            need.range,
-            need.light,
-            need.extra,
-            has.bump,
-            has.range,
-            has.light,
-            has.extra
-        ));
+    if let Some(d) = crate::link::layout::differences(c.sensor_shape(), world_shape(world)) {
+        return Err(d);
     }
     let bits = world.robot.kind.motor_bits();
     if u32::from(c.outputs()) != bits {

@@ -434,6 +434,35 @@ impl World {
         &self.0.desc
     }
 
+    /// A hash of what the world is, not where it came from: the description (as
+    /// JSON) without its origin, name, description text and line numbers, hashed with
+    /// 128-bit FNV-1a; written `fnv1a128:` + 32 hex digits. The same world file given
+    /// by any path, with other comments or layout, has the same hash; any change to
+    /// what is simulated gives another (reports' `world_hash`).
+    pub fn content_hash(&self) -> String {
+        fn strip(v: &mut serde_json::Value) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for k in ["origin", "name", "description", "keyword_lines", "line"] {
+                        m.remove(k);
+                    }
+                    m.values_mut().for_each(strip);
+                }
+                serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+                _ => {}
+            }
+        }
+        let mut v = serde_json::to_value(&self.0.desc).unwrap_or_default();
+        strip(&mut v);
+        let text = v.to_string();
+        let mut h: u128 = 0x6c62_272e_07bb_0142_62b8_2175_6295_c58d;
+        for b in text.bytes() {
+            h ^= u128::from(b);
+            h = h.wrapping_mul(0x0000_0000_0100_0000_0000_0000_0000_013b);
+        }
+        format!("fnv1a128:{h:032x}")
+    }
+
     pub(crate) fn derived(&self) -> &Derived {
         &self.0.derived
     }

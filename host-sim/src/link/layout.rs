@@ -1,0 +1,91 @@
+//! Whether a controller fits a world's robot: the sensor banks the controller reads
+//! (bump, range, light, extra channels: its [`SensorShape`]) against the sensors the
+//! world's robot has. Checked before a run starts (`experiment`, `view`, the delayed
+//! studies), so a mismatch is refused with the bank that differs instead of a
+//! `bad-frame` fault at tick 0.
+
+use firmware::controllers::{AnyController, Controller, SensorShape};
+use protocol::{ControllerConfig, ControllerKind};
+
+use crate::world::{SensorKind, World};
+
+/// The sensor counts of `world`'s robot, as a sensor frame carries them.
+pub fn world_shape(world: &World) -> SensorShape {
+    let n = |k: SensorKind| u8::try_from(world.robot.count(k)).unwrap_or(u8::MAX);
+    SensorShape {
+        bump: n(SensorKind::Bump),
+        range: n(SensorKind::Range),
+        light: n(SensorKind::Light),
+        extra: u8::from(world.go_signal.is_some()),
+    }
+}
+
+/// The banks in which `need` (the controller's) and `has` (the robot's) differ, in
+/// words: `light sensors: expected 4, found 2`, joined by `; ` (`None`: they agree).
+pub fn differences(need: SensorShape, has: SensorShape) -> Option<String> {
+    let banks = [
+        ("bump sensors", need.bump, has.bump),
+        ("range finders", need.range, has.range),
+        ("light sensors", need.light, has.light),
+        ("extra channels (go-signal)", need.extra, has.extra),
+    ];
+    let d: Vec<String> = banks
+        .iter()
+        .filter(|(_, a, b)| a != b)
+        .map(|(bank, a, b)| format!("{bank}: expected {a}, found {b}"))
+        .collect();
+    (!d.is_empty()).then(|| d.join("; "))
+}
+
+/// Checks that a controller of `kind` with `config` reads exactly the sensor banks of
+/// `world`'s robot. A configuration the firmware refuses is not judged here (the
+/// board's own refusal names it at the handshake).
+///
+/// # Errors
+/// A message naming the controller, the world and each bank that differs (expected
+/// by the controller vs found on the robot).
+pub fn check(world: &World, kind: ControllerKind, config: &ControllerConfig) -> Result<(), String> {
+    let Ok(c) = AnyController::new(kind, config, 0) else {
+        return Ok(());
+    };
+    match differences(c.sensor_shape(), world_shape(world)) {
+        None => Ok(()),
+        Some(d) => Err(format!(
+            "controller {} does not fit the robot of world {} ({}): {d}",
+            kind.name(),
+            world.name,
+            world.origin
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differences_name_each_bank_that_differs() {
+        let need = SensorShape::CRILL;
+        assert_eq!(differences(need, need), None);
+        let has = SensorShape {
+            light: 2,
+            range: 0,
+            ..need
+        };
+        assert_eq!(
+            differences(need, has).as_deref(),
+            Some("range finders: expected 4, found 0; light sensors: expected 4, found 2")
+        );
+    }
+
+    #[test]
+    fn every_experiment_variant_fits_its_default_world() {
+        for name in crate::experiments::NAMES {
+            let e = crate::experiments::experiment(name).unwrap();
+            let w = World::resolve(e.default_world).unwrap();
+            for v in &e.variants {
+                assert_eq!(check(&w, v.kind, &v.config), Ok(()), "{name}/{}", v.name);
+            }
+        }
+    }
+}
