@@ -475,3 +475,70 @@ fn a_controller_that_does_not_fit_the_robot_is_refused_before_the_run() {
         &["light sensors: expected 4, found 2"],
     );
 }
+
+/// `1000000` as `1,000,000`.
+fn grouped(n: u64) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[test]
+fn the_bounds_tables_quote_the_code() {
+    use host_sim::limits::*;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let exp = std::fs::read_to_string(root.join("docs/EXPERIMENTS.md")).unwrap();
+    let world = std::fs::read_to_string(root.join("docs/WORLD-FORMAT.md")).unwrap();
+    let row = |doc: &str, start: &str| -> String {
+        doc.lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or_else(|| panic!("no row starting {start}"))
+            .to_string()
+    };
+    for (start, n) in [
+        ("| `--runs`", u64::from(MAX_RUNS)),
+        ("| `--tick-limit`", u64::from(MAX_TICK_LIMIT)),
+        ("| `--jobs`", MAX_JOBS),
+        ("| `--checkpoint-every`", u64::from(MAX_CHECKPOINT_EVERY)),
+        ("| `--seeds`", u64::from(MAX_RUNS)),
+        ("| learning-curve buckets", MAX_REPORT_BUCKETS),
+        ("| objects per world", MAX_OBJECTS as u64),
+        ("| vertices of one polygon", MAX_POLYGON_VERTICES as u64),
+        ("| vertices per world", MAX_WORLD_VERTICES as u64),
+    ] {
+        let r = row(&exp, start);
+        assert!(
+            r.contains(&grouped(n)),
+            "docs/EXPERIMENTS.md: {r} (code: {n})"
+        );
+    }
+    for (start, bytes) in [
+        ("| world file", MAX_WORLD_FILE_BYTES),
+        ("| result file given", MAX_REPORT_FILE_BYTES),
+        ("| trace file", MAX_TRACE_FILE_BYTES),
+    ] {
+        let r = row(&exp, start);
+        assert!(r.contains(&bytes_text(bytes)), "docs/EXPERIMENTS.md: {r}");
+    }
+    for (start, text) in [
+        ("| world file", bytes_text(MAX_WORLD_FILE_BYTES)),
+        ("| objects", grouped(MAX_OBJECTS as u64)),
+        (
+            "| vertices of one polygon",
+            grouped(MAX_POLYGON_VERTICES as u64),
+        ),
+        (
+            "| vertices of all objects",
+            grouped(MAX_WORLD_VERTICES as u64),
+        ),
+    ] {
+        let r = row(&world, start);
+        assert!(r.contains(&text), "docs/WORLD-FORMAT.md: {r}");
+    }
+}

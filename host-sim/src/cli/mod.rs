@@ -131,7 +131,8 @@ pub struct ExperimentArgs {
     /// checked writable before the runs start.
     #[arg(long, value_name = "FILE")]
     pub json: Option<String>,
-    /// World: a built-in name or a world file (default: the experiment's).
+    /// World: a built-in name or a world file (default: the experiment's; a file of
+    /// at most 8 MiB).
     #[arg(long)]
     pub world: Option<String>,
     /// Transport to the firmware: inproc, shm, pipe, pty or serial:PATH[@BAUD].

@@ -14,8 +14,8 @@
 //! 2: net, seed index), so `--shard i/n` takes the jobs whose number `% n == i`
 //! ([`crate::runner::shard_runs`]); [`super::shards`] joins the shards again.
 
-use firmware::controllers::ConfigError;
 use firmware::controllers::delayed::{Delayed, DelayedKind, NetConfig};
+use firmware::controllers::{ConfigError, Controller};
 use firmware::rng::Rng;
 use protocol::{ControllerConfig, ControllerKind};
 use serde::{Deserialize, Serialize};
@@ -302,12 +302,13 @@ pub fn run_job<K: DelayedKind + 'static, const I: usize, N: train::Trainable<I>>
     input: &JobInput<'_, I>,
     build: fn(&ControllerConfig, N) -> Result<Delayed<K>, ConfigError>,
 ) -> Result<JobOutput, DelayedError> {
-    for task in input.tasks {
-        crate::link::layout::check(&task.world, K::KIND, &input.config)
-            .map_err(DelayedError::Usage)?;
-    }
     let nc = NetConfig::from_config(&input.config)?;
     let init = N::create(&mut Rng::new(input.seed), &nc);
+    let probe = build(&input.config, init.clone())?;
+    for task in input.tasks {
+        crate::link::layout::check_shape(&task.world, K::KIND, probe.sensor_shape())
+            .map_err(DelayedError::Usage)?;
+    }
     let t = train::train(&init, input.sets[0], input.sets[1], input.train)?;
     let cfg = input.config;
     let mut board = JobBoard::<K>::new(input.path.clone());

@@ -48,7 +48,16 @@ pub fn check(world: &World, kind: ControllerKind, config: &ControllerConfig) -> 
     let Ok(c) = AnyController::new(kind, config, 0) else {
         return Ok(());
     };
-    match differences(c.sensor_shape(), world_shape(world)) {
+    check_shape(world, kind, c.sensor_shape())
+}
+
+/// As [`check`], for a controller already built (whose shape may depend on more than
+/// its configuration, e.g. a delayed net's study layout).
+///
+/// # Errors
+/// As [`check`].
+pub fn check_shape(world: &World, kind: ControllerKind, need: SensorShape) -> Result<(), String> {
+    match differences(need, world_shape(world)) {
         None => Ok(()),
         Some(d) => Err(format!(
             "controller {} does not fit the robot of world {} ({}): {d}",

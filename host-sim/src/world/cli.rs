@@ -29,6 +29,8 @@ pub struct WorldArgs {
 pub enum WorldCommand {
     /// Validate a world file (or built-in name): report every problem with its line and
     /// field; exit non-zero if there is any. Also computes the reference optimum.
+    /// Bounds: 8 MiB per file, 10,000 objects, 10,000 vertices per polygon, 100,000
+    /// per world (docs/WORLD-FORMAT.md "Bounds").
     Check {
         /// A world file path or a built-in name.
         file: String,
