@@ -48,7 +48,7 @@ fn crill_lights_with(edit: impl Fn(&str) -> Option<String>) -> String {
     let out = succeeds(&["world", "show", "crill-lights"]);
     String::from_utf8_lossy(&out.stdout)
         .lines()
-        .filter_map(|l| edit(l))
+        .filter_map(edit)
         .map(|l| l + "\n")
         .collect()
 }
