@@ -20,6 +20,20 @@ use std::io::Write;
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 
+/// Checks `--json` and `--out` (creating the directory) before any work.
+///
+/// # Errors
+/// As [`check_json`] and [`check_dir`].
+pub fn check(json: Option<&str>, out: Option<&Path>) -> Result<(), String> {
+    if let Some(j) = json {
+        check_json(j)?;
+    }
+    if let Some(d) = out {
+        check_dir(d)?;
+    }
+    Ok(())
+}
+
 /// Checks `--json DEST` (`-` = stdout: nothing to check) before any work.
 ///
 /// # Errors

@@ -309,12 +309,8 @@ fn nets(args: &ExperimentArgs, study2: bool) -> Result<Vec<NetSpec>, DelayedErro
 /// Bad options, a failed run, or outputs that cannot be written.
 pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
     let s = settings(args)?;
-    super::experiment::Outputs {
-        out: args.out.clone(),
-        json: args.json.clone(),
-    }
-    .check()
-    .map_err(|e| DelayedError::Usage(e.to_string()))?;
+    crate::outputs::check(args.json.as_deref(), args.out.as_deref())
+        .map_err(DelayedError::Usage)?;
     if args.transport.is_external() && !args.delayed.direct {
         // Fail fast with the transport's own message if it is not available.
         drop(

@@ -80,13 +80,8 @@ impl Outputs {
     /// # Errors
     /// [`ExperimentError::Usage`] naming the option, the path and what is wrong.
     pub fn check(&self) -> Result<(), ExperimentError> {
-        if let Some(j) = &self.json {
-            crate::outputs::check_json(j).map_err(ExperimentError::Usage)?;
-        }
-        if let Some(d) = &self.out {
-            crate::outputs::check_dir(d).map_err(ExperimentError::Usage)?;
-        }
-        Ok(())
+        crate::outputs::check(self.json.as_deref(), self.out.as_deref())
+            .map_err(ExperimentError::Usage)
     }
 }
 

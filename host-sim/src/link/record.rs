@@ -252,7 +252,13 @@ mod tests {
     fn rollback_restores_the_summaries_exactly() {
         let mut a = Recorder::new(4, true, true, true);
         let mut b = a.clone();
-        let pattern = |i: u32| tick([1, -1, 0][(i % 3) as usize], (i % 4) as u8, i.is_multiple_of(5));
+        let pattern = |i: u32| {
+            tick(
+                [1, -1, 0][(i % 3) as usize],
+                (i % 4) as u8,
+                i.is_multiple_of(5),
+            )
+        };
         for _ in 0..10 {
             a.push(&tick(1, 0, false));
             b.push(&tick(1, 0, false));
