@@ -4,7 +4,7 @@
 //! Shared options used: `--seed`, `--jobs`, `--out`, `--json` (`-` = stdout),
 //! `--quiet`, `--tick-limit` (per test), `--transport` (inproc, shm, pipe, pty, serial:PATH) and `--variants`
 //! (the nets: `esrn`, `hybrid`, `sdm`, `narx`). `--runs` does not apply (use
-//! `--seeds`); `--world`, `--set` and `--checkpoint-every` are refused. `--shard i/n`
+//! `--seeds`); `--world`, `--set`, `--checkpoint-every` and `--laps` are refused. `--shard i/n`
 //! runs the jobs whose global number `% n == i` and writes only `--json` (a shard's
 //! JSON, [`crate::delayed::shards`]); `host-sim merge-results` joins the shards into the
 //! unsharded run's report ([`run_merge`]).
@@ -210,6 +210,12 @@ fn refuse_inapplicable(args: &ExperimentArgs) -> Result<(), DelayedError> {
     if !args.set.is_empty() || args.checkpoint_every.is_some() {
         return Err(usage(format!(
             "{}: --set / --checkpoint-every do not apply",
+            args.name
+        )));
+    }
+    if args.laps != 1 {
+        return Err(usage(format!(
+            "{}: --laps does not apply (laps repeat the light sequence of crill and merge)",
             args.name
         )));
     }

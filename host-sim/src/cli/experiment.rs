@@ -37,6 +37,7 @@ impl ExperimentArgs {
             checkpoint_every: self.checkpoint_every,
             overrides: ConfigOverrides::parse(&self.set).map_err(ExperimentError::Usage)?,
             progress: !self.quiet,
+            laps: self.laps,
         })
     }
 }

@@ -148,6 +148,11 @@ pub struct ExperimentArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// crill / merge: run the light sequence N times per run, each lap from where the
+    /// last ended with what the controller learned (the tick limit is per lap); the
+    /// report adds ticks and × optimum per lap and Welch's test of lap 1 against lap N.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub laps: u32,
     /// Options of delayed-1 / delayed-2.
     #[command(flatten)]
     pub delayed: delayed::DelayedArgs,

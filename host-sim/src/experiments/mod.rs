@@ -19,9 +19,13 @@
 //!   so the report is the same whatever the interleaving.
 //! - **Tick limit.** `--tick-limit` (default: the world's `max_ticks`, else 10,000) is
 //!   the one authority: the world's own `max_ticks` is lifted so a larger limit is
-//!   honoured.
+//!   honoured. With `--laps N` it is the limit of each lap.
+//! - **Laps.** `--laps N` (light-sequence studies; [`laps`]) runs the sequence `N`
+//!   times, each lap from where the last ended, with what the controller learned;
+//!   each lap's optimum is computed from its own start pose.
 
 pub mod crill;
+pub mod laps;
 pub mod meeden;
 pub mod merge;
 
@@ -75,6 +79,8 @@ pub struct Settings {
     pub overrides: ConfigOverrides,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
+    /// Laps of the light sequence per run (`--laps`; 1 = the thesis' single run).
+    pub laps: u32,
 }
 
 impl Default for Settings {
@@ -91,6 +97,7 @@ impl Default for Settings {
             checkpoint_every: None,
             overrides: ConfigOverrides::default(),
             progress: true,
+            laps: 1,
         }
     }
 }
@@ -274,6 +281,8 @@ pub fn record_of(index: u32, seed: u64, r: &RunResult, bucket: u32, modules: usi
         punish_curve: punish,
         restarts: u32::try_from(r.faults.len()).unwrap_or(u32::MAX),
         link: r.link,
+        lap_ticks: Vec::new(),
+        lap_optimal_ticks: Vec::new(),
     }
 }
 
@@ -298,14 +307,16 @@ pub fn module_count(kind: ControllerKind) -> usize {
     }
 }
 
-/// Runs run `r` of `variant` on a fresh transport and summarises it for the report;
-/// a failure names the variant and the run.
+/// Runs run `r` of `variant` on a fresh transport and summarises it for the report
+/// (with `optima`, its laps: [`laps::lap_fields`]); a failure names the variant and
+/// the run.
 fn run_record(
     exp: &Experiment,
     world: &World,
     variant: &Variant,
     s: &Settings,
     opts: &RunOptions,
+    optima: Option<&laps::LapOptima>,
     r: u32,
 ) -> Result<RunRecord, ExperimentError> {
     let spec = run_spec(world, variant, s.seed, r);
@@ -317,13 +328,17 @@ fn run_record(
         },
         e => e,
     })?;
-    Ok(record_of(
+    let mut rec = record_of(
         r,
         spec.controller_seed,
         &res,
         exp.curve_bucket,
         module_count(variant.kind),
-    ))
+    );
+    if let Some(optima) = optima {
+        (rec.lap_ticks, rec.lap_optimal_ticks) = laps::lap_fields(&res, optima);
+    }
+    Ok(rec)
 }
 
 /// Runs the experiment (this process's shard of it) and returns its report.
@@ -334,6 +349,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     if s.runs == 0 {
         return Err(ExperimentError::Usage("--runs must be at least 1".into()));
     }
+    laps::check(exp, s.laps)?;
     let (world, tick_limit) = resolve_world(exp, s.world.as_deref(), s.tick_limit)?;
     let variants: Vec<Variant> = select_variants(exp, s.variants.as_deref())?
         .into_iter()
@@ -346,7 +362,9 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     let variants: Vec<&Variant> = variants.iter().collect();
     // fail fast on an unavailable transport
     drop(s.transport.open().map_err(ExperimentError::Transport)?);
-    let opts = run_options(exp, tick_limit, s.checkpoint_every);
+    let mut opts = run_options(exp, tick_limit, s.checkpoint_every);
+    opts.goal = laps::goal(exp, s.laps);
+    let optima = (s.laps > 1).then(|| laps::LapOptima::new(&world));
 
     // (variant position, run index) of every run of this shard, in global order
     let jobs = shard_runs(variants.len(), s.runs, s.shard);
@@ -356,7 +374,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         unit: "runs",
     };
     let records = par_map(&jobs, s.jobs, progress, |&(v, r)| {
-        run_record(exp, &world, variants[v], s, &opts, r)
+        run_record(exp, &world, variants[v], s, &opts, optima.as_ref(), r)
     })?;
     let mut per_variant: Vec<Vec<RunRecord>> = vec![Vec::new(); variants.len()];
     for (&(v, _), rec) in jobs.iter().zip(records) {
@@ -365,7 +383,12 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     let vreports = variants
         .iter()
         .zip(per_variant)
-        .map(|(v, recs)| VariantReport::from_runs(v, recs))
+        .map(|(v, recs)| {
+            let laps = crate::report::laps::VariantLaps::from_records(&recs, s.laps);
+            let mut vr = VariantReport::from_runs(v, recs);
+            vr.lap_results = laps;
+            vr
+        })
         .collect();
     Ok(Report {
         experiment: exp.name.to_string(),
@@ -377,7 +400,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         light_count: u32::try_from(world.light_count()).unwrap_or(u32::MAX),
         runs_per_variant: s.runs,
         transport: s.transport.name().to_string(),
-        goal: goal_text(&exp.goal),
+        goal: goal_text(&opts.goal),
         curve_bucket: exp.curve_bucket,
         overrides: s.overrides.to_strings(),
         shard: (s.shard != Shard::WHOLE).then_some(ShardInfo {
@@ -385,6 +408,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
             count: s.shard.count,
         }),
         variants: vreports,
+        laps: s.laps,
     })
 }
 
@@ -392,6 +416,9 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
 pub fn goal_text(g: &Goal) -> String {
     match g {
         Goal::FinalLight => "final-light".to_string(),
+        Goal::Laps { laps } => format!(
+            "final-light, {laps} laps: the light sequence completed {laps} times, each lap from where the last ended, the tick limit per lap"
+        ),
         Goal::Dwell { light, ticks } => {
             format!(
                 "dwell: within touching distance of light {} for {ticks} consecutive ticks without a bump",
@@ -416,10 +443,28 @@ pub fn rerun_with_trajectory(
     seed: u64,
     index: u32,
 ) -> Result<RunResult, ExperimentError> {
+    rerun_laps_with_trajectory(exp, world, (tick_limit, 1), variant, overrides, seed, index)
+}
+
+/// [`rerun_with_trajectory`] of a run of `--laps laps` (`limits` = (tick limit per
+/// lap, laps)).
+///
+/// # Errors
+/// As [`run_one`].
+pub fn rerun_laps_with_trajectory(
+    exp: &Experiment,
+    world: &World,
+    limits: (u32, u32),
+    variant: &Variant,
+    overrides: &ConfigOverrides,
+    seed: u64,
+    index: u32,
+) -> Result<RunResult, ExperimentError> {
     let mut variant = variant.clone();
     overrides.apply(&mut variant.config);
     let spec = run_spec(world, &variant, seed, index);
-    let mut opts = run_options(exp, tick_limit, None);
+    let mut opts = run_options(exp, limits.0, None);
+    opts.goal = laps::goal(exp, limits.1);
     opts.record_trajectory = true;
     run_one(&TransportKind::InProc, &spec, &opts)
 }
@@ -445,7 +490,7 @@ pub fn typical_trajectories(
         let (Some(i), Some(var)) = (v.typical_run(), exp.variant(&v.name)) else {
             continue;
         };
-        let res = rerun_with_trajectory(exp, &world, limit, var, &ov, r.seed, i)?;
+        let res = rerun_laps_with_trajectory(exp, &world, (limit, r.laps), var, &ov, r.seed, i)?;
         if let Some(trace) = res.trace() {
             traces.push((v.name.clone(), trace));
         }

@@ -265,6 +265,15 @@ pub enum Goal {
     /// Every light of the sequence extinguished (ch. 6–7).
     #[default]
     FinalLight,
+    /// The light sequence completed `laps` times (`--laps`): when the last light goes
+    /// out, light 1 comes on again and the run goes on from the robot's place with
+    /// the controller as it is (no reset, no new handshake). The tick limit applies
+    /// to each lap ([`RunOptions::tick_limit`]); [`RunResult::laps`] records each.
+    /// `Laps { laps: 1 }` runs exactly as [`Goal::FinalLight`].
+    Laps {
+        /// Laps to complete (≥ 1).
+        laps: u32,
+    },
     /// (Open-light worlds.) The robot has been within touching distance of light
     /// `light` for `ticks` consecutive ticks without a bump (see docs/EXPERIMENTS.md,
     /// the Meeden criterion).
@@ -308,7 +317,8 @@ impl RunSpec {
 /// How to run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunOptions {
-    /// A run that has not met its goal after this many ticks fails.
+    /// A run that has not met its goal after this many ticks fails. With
+    /// [`Goal::Laps`]: per lap (a lap that takes longer fails the run).
     pub tick_limit: u32,
     /// When the goal is met: stop (true) or go on to the tick limit (false; learning
     /// curves over the whole budget).
@@ -350,6 +360,24 @@ pub struct TrajPoint {
     pub y: f64,
     /// Heading in degrees (counter-clockwise from east).
     pub heading: f64,
+}
+
+/// One lap of the light sequence ([`Goal::Laps`]; a [`Goal::FinalLight`] run has one).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Lap {
+    /// Ticks stepped when the lap began (0 for the first).
+    pub start_tick: u32,
+    /// The robot's pose when the lap began (the world's start pose for the first).
+    pub start: Pose,
+    /// Ticks stepped when its last light went out (`None`: not completed).
+    pub end_tick: Option<u32>,
+}
+
+impl Lap {
+    /// Ticks the lap took, if completed.
+    pub fn ticks(&self) -> Option<u32> {
+        self.end_tick.map(|e| e.saturating_sub(self.start_tick))
+    }
 }
 
 /// A fault the driver recovered from.
@@ -403,6 +431,10 @@ pub struct RunResult {
     /// What a byte-stream link counted during this run (retries, CRC drops, resyncs,
     /// stale replies, injected faults); `None` on links that count nothing.
     pub link: Option<LinkStats>,
+    /// The laps of the light sequence begun, in order (light-sequence goals; empty
+    /// for [`Goal::Dwell`]): the completed ones, then the one the run stopped in, if
+    /// any.
+    pub laps: Vec<Lap>,
 }
 
 impl RunResult {
@@ -718,6 +750,8 @@ struct Recorder {
     light_ticks: Vec<u32>,
     dwell: u32,
     success_tick: Option<u32>,
+    /// Laps begun (light-sequence goals); the first is pushed at the start.
+    laps: Vec<Lap>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -727,6 +761,9 @@ struct RecMark {
     lights: usize,
     dwell: u32,
     success_tick: Option<u32>,
+    /// Laps begun, and whether the last of them was completed.
+    laps: usize,
+    last_lap_end: Option<u32>,
 }
 
 impl Recorder {
@@ -737,7 +774,13 @@ impl Recorder {
             lights: self.light_ticks.len(),
             dwell: self.dwell,
             success_tick: self.success_tick,
+            laps: self.laps.len(),
+            last_lap_end: self.laps.last().and_then(|l| l.end_tick),
         }
+    }
+    /// Ticks stepped when the lap in progress began.
+    fn lap_start(&self) -> u32 {
+        self.laps.last().map_or(0, |l| l.start_tick)
     }
     fn rollback(&mut self, m: &RecMark) {
         self.signals.truncate(m.ticks);
@@ -749,6 +792,10 @@ impl Recorder {
         self.light_ticks.truncate(m.lights);
         self.dwell = m.dwell;
         self.success_tick = m.success_tick;
+        self.laps.truncate(m.laps);
+        if let Some(l) = self.laps.last_mut() {
+            l.end_tick = m.last_lap_end;
+        }
     }
 }
 
@@ -817,7 +864,7 @@ pub fn run<T: Transport + ?Sized>(
 ) -> Result<RunResult, DriverError> {
     let link_at_start = transport.link_stats();
     let mut d = Driver::start(transport, spec, opts)?;
-    while d.tick < opts.tick_limit && !d.sim.is_done() {
+    while d.tick.saturating_sub(d.rec.lap_start()) < opts.tick_limit && !d.sim.is_done() {
         if d.checkpoint_due() {
             match d.take_checkpoint() {
                 Ok(()) => {}
@@ -883,6 +930,13 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
         let mut rec = Recorder::default();
         if opts.record_trajectory {
             rec.trajectory.push(traj_point(&sim));
+        }
+        if !matches!(opts.goal, Goal::Dwell { .. }) {
+            rec.laps.push(Lap {
+                start_tick: 0,
+                start: sim.pose(),
+                end_tick: None,
+            });
         }
         Ok(Driver {
             transport,
@@ -960,12 +1014,17 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
     /// Whether the run's goal is met after this step; the first time, it is recorded.
     fn goal_met(&mut self, out: &StepOutcome) -> bool {
         let sim = &self.sim;
+        let sequence_done = self.spec.world.task == Task::Sequence
+            && sim.lights_extinguished() >= sim.light_count()
+            && sim.light_count() > 0;
         let met = match self.opts.goal {
             Goal::FinalLight => {
-                self.spec.world.task == Task::Sequence
-                    && sim.lights_extinguished() >= sim.light_count()
-                    && sim.light_count() > 0
+                if sequence_done && out.extinguished.is_some() {
+                    self.end_lap();
+                }
+                sequence_done
             }
+            Goal::Laps { laps } => sequence_done && self.lap_done(out, laps),
             Goal::Dwell { light, ticks } => {
                 let touch = self.spec.world.touch_distance();
                 let near = self.spec.world.lights.get(light).is_some_and(|l| {
@@ -985,6 +1044,36 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             self.rec.success_tick = Some(self.tick);
             return true;
         }
+        false
+    }
+
+    /// Records the end of the lap in progress (on the step its last light went out).
+    fn end_lap(&mut self) {
+        let tick = self.tick;
+        if let Some(l) = self.rec.laps.last_mut()
+            && l.end_tick.is_none()
+        {
+            l.end_tick = Some(tick);
+        }
+    }
+
+    /// [`Goal::Laps`], with every light out: the lap ends; whether it was the last
+    /// one, else the sequence starts again from here.
+    fn lap_done(&mut self, out: &StepOutcome, laps: u32) -> bool {
+        if out.extinguished.is_none() {
+            // the sequence was over before this step (only after the goal was met)
+            return true;
+        }
+        self.end_lap();
+        let done = self.rec.laps.iter().filter(|l| l.end_tick.is_some()).count();
+        if done >= laps.max(1) as usize || !self.sim.relight_sequence() {
+            return true;
+        }
+        self.rec.laps.push(Lap {
+            start_tick: self.tick,
+            start: self.sim.pose(),
+            end_tick: None,
+        });
         false
     }
 
@@ -1048,6 +1137,8 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
                     lights: 0,
                     dwell: 0,
                     success_tick: None,
+                    laps: self.rec.laps.len().min(1),
+                    last_lap_end: None,
                 });
             }
         }
@@ -1083,6 +1174,7 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             ack: self.ack,
             clean_shutdown,
             link,
+            laps: rec.laps,
         }
     }
 }

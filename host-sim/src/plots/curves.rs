@@ -1,5 +1,6 @@
 //! Line charts: one colour per series, each with a solid and an optional dashed line,
-//! a legend right of the plot (below it on narrow pictures).
+//! a legend right of the plot (below it on narrow pictures); [`curves_with_bars`] adds
+//! a vertical bar (a spread: s.d., a range) at points of each series.
 
 use super::axes::{Frame, Ticks};
 use super::{AXIS, NARROW, PAD, color, header, legend};
@@ -40,8 +41,26 @@ pub struct Curves {
 /// Legend rows start this far below the area's top.
 const LEGEND_ROW: f64 = 24.0;
 
+/// Vertical bars of one series: `(x, low, high)` in data units, drawn in its colour
+/// with short caps.
+pub type Bars = Vec<(f64, f64, f64)>;
+
 /// Draw the chart.
 pub fn curves(p: &Curves) -> Canvas {
+    draw(p, &[], Ticks::about(8))
+}
+
+/// Draw the chart with `bars[i]` on series `i` (series without bars: none), the x
+/// axis ticked in steps of at least `x_min_step` (1 for whole laps).
+pub fn curves_with_bars(p: &Curves, bars: &[Bars], x_min_step: f64) -> Canvas {
+    let x_ticks = Ticks {
+        n: 8,
+        min_step: x_min_step,
+    };
+    draw(p, bars, x_ticks)
+}
+
+fn draw(p: &Curves, bars: &[Bars], x_ticks: Ticks) -> Canvas {
     let (width, height) = (f64::from(p.size.0), f64::from(p.size.1));
     let mut c = Canvas::new(p.size.0, p.size.1);
     let title = [
@@ -72,11 +91,11 @@ pub fn curves(p: &Curves) -> Canvas {
     let left = 70.0f64.max(fr.y_label_room(y_ticks));
     fr.area.x = left;
     fr.area.w = (width - left - right).max(1.0);
-    fr.keep_x_labels_inside(Ticks::about(8), width);
+    fr.keep_x_labels_inside(x_ticks, width);
     fr.axes(
         &mut c,
         y_ticks,
-        Some(Ticks::about(8)),
+        Some(x_ticks),
         (&p.x_label, &p.y_label),
         (40.0, 14.0),
     );
@@ -87,6 +106,13 @@ pub fn curves(p: &Curves) -> Canvas {
         c.polyline(&cv.dashed, &Style::stroke(col, 2.0).dashed(6.0, 4.0));
         if cv.solid.len() == 1 {
             c.circle_px(cv.solid[0], 3.0, &Style::fill(col));
+        }
+        let cap = 0.01 * (p.x.1 - p.x.0).abs();
+        for &(x, lo, hi) in bars.get(i).map_or(&[][..], Vec::as_slice) {
+            let st = Style::stroke(col, 1.5);
+            c.line((x, lo), (x, hi), &st);
+            c.line((x - cap, lo), (x + cap, lo), &st);
+            c.line((x - cap, hi), (x + cap, hi), &st);
         }
     }
     c.set_transform(Transform::identity());

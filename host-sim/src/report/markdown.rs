@@ -1,6 +1,7 @@
 //! `report.md` and the `--out DIR` directory: `report.md`, `report.json`, `runs.csv`,
 //! `ticks-boxplot.png`, `trajectory-VARIANT.png` (the run closest to the median, drawn
-//! on the world), `learning-curves.png`.
+//! on the world), `learning-curves.png`; with `--laps N > 1` also `laps.csv` and
+//! `laps-curve.png` ([`super::laps`]).
 //!
 //! The report sets our table beside the thesis' row by row, gives the ratio of mean
 //! ticks to the world's reference optimum, where failed runs got stuck, the ticks at
@@ -75,6 +76,7 @@ pub fn summary_table(exp: &Experiment, r: &Report) -> String {
                 .map_or_else(|| "—".to_string(), |m| format!("{m:.1}")),
         );
     }
+    s.push_str(&super::laps::summary_lines(r));
     s
 }
 
@@ -423,6 +425,7 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
     md_heading(&mut s, exp, r);
     md_results(&mut s, exp, r);
     md_lights(&mut s, r);
+    s.push_str(&super::laps::markdown(r));
     md_modules(&mut s, r);
     md_welch(&mut s, r);
     md_pictures(&mut s, r);
@@ -462,11 +465,16 @@ fn md_heading(s: &mut String, exp: &Experiment, r: &Report) {
     }
     let _ = writeln!(
         s,
-        "\nReproduce: `host-sim experiment {} --runs {} --seed {} --tick-limit {}{}{}`\n",
+        "\nReproduce: `host-sim experiment {} --runs {} --seed {} --tick-limit {}{}{}{}`\n",
         r.experiment,
         r.runs_per_variant,
         r.seed,
         r.tick_limit,
+        if r.laps > 1 {
+            format!(" --laps {}", r.laps)
+        } else {
+            String::new()
+        },
         r.overrides
             .iter()
             .map(|o| format!(" --set {o}"))
@@ -740,6 +748,12 @@ pub fn write_dir(
     super::plots::learning_curves(r)
         .save(dir.join("learning-curves.png"))
         .map_err(io)?;
+    if r.laps > 1 {
+        w("laps.csv", super::laps::csv(r))?;
+        super::laps::curve(r)
+            .save(dir.join("laps-curve.png"))
+            .map_err(io)?;
+    }
     for (name, trace) in traces {
         super::plots::trajectory(world, trace)
             .save(dir.join(format!("trajectory-{name}.png")))

@@ -6,12 +6,14 @@
 //! `seed`, `tick_limit`, `optimal_ticks`, then extras (`world`, `light_count`,
 //! `runs_per_variant`, `transport`, `goal`, `curve_bucket`, `shard`), then
 //! `variants`, each `{name, runs, successes, mean_ticks, sd_ticks, ticks,
-//! furthest_light, …per-run extras}`. Per-run arrays are in run-index order. Nothing in
+//! furthest_light, …per-run extras}`; with `--laps N > 1` also `laps` and, per
+//! variant, `lap_results` ([`laps`]). Per-run arrays are in run-index order. Nothing in
 //! it depends on timing, `--jobs` or the shard split: [`merge`] of all shards equals
 //! the unsharded report exactly.
 
 pub mod csv;
 pub mod json;
+pub mod laps;
 pub mod markdown;
 pub mod plots;
 pub mod stats;
@@ -60,6 +62,10 @@ pub struct RunRecord {
     pub restarts: u32,
     /// What a byte-stream link counted in this run (`None` on other links).
     pub link: Option<crate::link::LinkStats>,
+    /// `--laps`: ticks of each completed lap (empty for a one-lap run).
+    pub lap_ticks: Vec<u32>,
+    /// `--laps`: each completed lap's reference optimum from its start pose.
+    pub lap_optimal_ticks: Vec<Option<u32>>,
 }
 
 /// One variant's results (JSON object of `variants`).
@@ -110,6 +116,9 @@ pub struct VariantReport {
     /// replies, injected faults); absent for other links.
     #[serde(default, skip_serializing_if = "no_link_stats")]
     pub link: Vec<Option<crate::link::LinkStats>>,
+    /// `--laps N > 1`: per-run laps and per-lap summaries; absent for one lap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lap_results: Option<laps::VariantLaps>,
 }
 
 fn no_link_stats(v: &[Option<crate::link::LinkStats>]) -> bool {
@@ -163,6 +172,7 @@ impl VariantReport {
             punish_curve: runs.iter().map(|r| r.punish_curve.clone()).collect(),
             restarts: runs.iter().map(|r| r.restarts).collect(),
             link: runs.iter().map(|r| r.link).collect(),
+            lap_results: None,
         }
     }
 
@@ -190,7 +200,11 @@ impl VariantReport {
             self.punish_curve.len(),
             self.restarts.len(),
         ];
-        if lens.iter().any(|&l| l != n) || self.runs as usize != n {
+        let lap_lens_ok = self
+            .lap_results
+            .as_ref()
+            .is_none_or(|l| l.ticks.len() == n && l.optimal_ticks.len() == n);
+        if lens.iter().any(|&l| l != n) || self.runs as usize != n || !lap_lens_ok {
             return Err(format!(
                 "variant {}: per-run arrays of different lengths",
                 self.name
@@ -212,6 +226,16 @@ impl VariantReport {
                 punish_curve: self.punish_curve[i].clone(),
                 restarts: self.restarts[i],
                 link: self.link.get(i).copied().flatten(),
+                lap_ticks: self
+                    .lap_results
+                    .as_ref()
+                    .and_then(|l| l.ticks.get(i).cloned())
+                    .unwrap_or_default(),
+                lap_optimal_ticks: self
+                    .lap_results
+                    .as_ref()
+                    .and_then(|l| l.optimal_ticks.get(i).cloned())
+                    .unwrap_or_default(),
             })
             .collect())
     }
@@ -282,6 +306,17 @@ pub struct Report {
     pub shard: Option<ShardInfo>,
     /// One entry per variant, in the experiment's order.
     pub variants: Vec<VariantReport>,
+    /// Laps of the light sequence per run (`--laps`; absent = 1).
+    #[serde(default = "one_lap", skip_serializing_if = "is_one_lap")]
+    pub laps: u32,
+}
+
+fn one_lap() -> u32 {
+    1
+}
+
+fn is_one_lap(n: &u32) -> bool {
+    *n == 1
 }
 
 impl Report {
@@ -323,7 +358,7 @@ pub fn merge(parts: &[(String, Report)]) -> Result<Report, String> {
         ));
     }
     let variants = (0..first.variants.len())
-        .map(|vi| merge_variant(parts, vi))
+        .map(|vi| merge_variant(parts, vi, first.laps))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Report {
         shard: None,
@@ -399,6 +434,12 @@ fn same_experiment(first_name: &str, first: &Report, name: &str, r: &Report) -> 
             r.overrides.join(" "),
         ),
         (
+            "laps",
+            r.laps == first.laps,
+            first.laps.to_string(),
+            r.laps.to_string(),
+        ),
+        (
             "curve_bucket",
             r.curve_bucket == first.curve_bucket,
             first.curve_bucket.to_string(),
@@ -426,7 +467,11 @@ fn same_experiment(first_name: &str, first: &Report, name: &str, r: &Report) -> 
 }
 
 /// Variant `vi` joined over all shards, its runs in index order.
-fn merge_variant(parts: &[(String, Report)], vi: usize) -> Result<VariantReport, String> {
+fn merge_variant(
+    parts: &[(String, Report)],
+    vi: usize,
+    laps: u32,
+) -> Result<VariantReport, String> {
     let (first_name, first) = &parts[0];
     let v0 = &first.variants[vi];
     let mut recs = Vec::new();
@@ -460,11 +505,14 @@ fn merge_variant(parts: &[(String, Report)], vi: usize) -> Result<VariantReport,
             first.runs_per_variant
         ));
     }
-    Ok(VariantReport::build(
+    let lap_results = laps::VariantLaps::from_records(&recs, laps);
+    let mut v = VariantReport::build(
         v0.name.clone(),
         v0.controller.clone(),
         v0.module_training.clone(),
         v0.gate_rule.clone(),
         recs,
-    ))
+    );
+    v.lap_results = lap_results;
+    Ok(v)
 }

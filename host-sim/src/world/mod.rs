@@ -456,6 +456,13 @@ impl World {
             .map_err(|e| *e)
     }
 
+    /// The reference optimum from another pose, light 1 lit (not cached; see
+    /// [`optimum::solve_from`]): the optimum of a lap that starts where the previous
+    /// one ended.
+    pub fn optimum_from(&self, start: Pose) -> Result<OptimalPath, optimum::NoPath> {
+        optimum::solve_from(self, start, &optimum::Options::default())
+    }
+
     /// [`World::optimal_path`]'s tick count.
     pub fn optimal_ticks(&self) -> Option<u32> {
         self.optimal_path().map(|p| p.ticks)

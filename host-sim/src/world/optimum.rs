@@ -22,7 +22,7 @@ use super::geometry::{SegGrid, V2};
 use super::lights::touches;
 use super::robot::{Action, Diagonal, RobotKind, decode};
 use super::sim::try_move;
-use super::{Task, World};
+use super::{Pose, Task, World};
 
 /// Search options.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -167,13 +167,38 @@ impl std::fmt::Display for NoPath {
 
 impl std::error::Error for NoPath {}
 
-/// Run the search.
+/// Run the search from the world's start pose.
 pub fn solve(world: &World, opts: &Options) -> Result<OptimalPath, NoPath> {
+    solve_at(world, world.robot.start.pos(), 0, opts)
+}
+
+/// Run the search from another pose with light 1 lit (lap `k ≥ 2` of `--laps` starts
+/// where lap `k − 1` ended): the shortest run through every light in order from
+/// `start`. The heading is taken as the simulator takes it — relative robots: the
+/// start heading plus a multiple of 45° (rounded to the nearest); absolute and track
+/// robots have one heading. The pose is not validated (a pose the simulator reached
+/// is clear of every solid). `solve_from(w, w.robot.start, o)` equals `solve(w, o)`.
+pub fn solve_from(world: &World, start: Pose, opts: &Options) -> Result<OptimalPath, NoPath> {
+    let heading = match world.robot.kind {
+        RobotKind::Relative => {
+            let steps = ((start.heading_deg - world.robot.start.heading_deg) / 45.0).round();
+            if steps.is_finite() {
+                (steps as i64).rem_euclid(8) as u8
+            } else {
+                0
+            }
+        }
+        _ => 0,
+    };
+    solve_at(world, start.pos(), heading, opts)
+}
+
+fn solve_at(world: &World, start: V2, heading: u8, opts: &Options) -> Result<OptimalPath, NoPath> {
     if world.task != Task::Sequence || world.lights.is_empty() {
         return Err(NoPath::NoSequence);
     }
     let mut s = Search::new(world, opts);
-    s.push_start();
+    s.push_start(start, heading);
     let mut expansions = 0usize;
     let mut max_leg = 0usize;
     while let Some(Entry { g, key: k, .. }) = s.open.pop() {
@@ -277,14 +302,13 @@ impl<'w> Search<'w> {
         (cx << 40) | (cy << 16) | ((heading as u64) << 8) | leg as u64
     }
 
-    fn push_start(&mut self) {
-        let start = self.world.robot.start.pos();
-        let k0 = self.key(start, 0, 0);
+    fn push_start(&mut self, start: V2, heading: u8) {
+        let k0 = self.key(start, heading, 0);
         self.nodes.insert(
             k0,
             Node {
                 pos: start,
-                heading: 0,
+                heading,
                 leg: 0,
                 g: 0,
                 parent: NO_PARENT,

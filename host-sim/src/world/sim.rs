@@ -309,6 +309,25 @@ impl Sim {
         self.done
     }
 
+    /// Starts the light sequence again (`--laps`): when every light of a `task
+    /// sequence` world is out, light 1 comes on again and the run goes on from the
+    /// robot's current pose, tick, noise state and sensor switches. Returns whether it
+    /// did (false — and nothing changes — on an open-lights world, a world without
+    /// lights, while a light is still lit, or once a world's own `max_ticks` ended
+    /// the run).
+    pub fn relight_sequence(&mut self) -> bool {
+        let n = self.world.lights.len();
+        let all_out = self.extinguished as usize >= n;
+        let by_max_ticks = self.world.max_ticks.is_some_and(|m| self.tick >= m);
+        if self.world.task != Task::Sequence || n == 0 || !all_out || by_max_ticks {
+            return false;
+        }
+        self.extinguished = 0;
+        self.lights_on = 1;
+        self.done = false;
+        true
+    }
+
     /// Schedule the go-signal flash at `tick` (`None` = never). Fails on a world
     /// without a go-signal channel.
     pub fn set_go_signal_at(&mut self, tick: impl Into<Option<u64>>) -> Result<(), NoGoSignal> {
