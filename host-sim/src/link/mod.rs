@@ -1065,7 +1065,12 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             return true;
         }
         self.end_lap();
-        let done = self.rec.laps.iter().filter(|l| l.end_tick.is_some()).count();
+        let done = self
+            .rec
+            .laps
+            .iter()
+            .filter(|l| l.end_tick.is_some())
+            .count();
         if done >= laps.max(1) as usize || !self.sim.relight_sequence() {
             return true;
         }

@@ -132,7 +132,10 @@ fn lap_values(runs: &[&RunRecord], xo: &[Vec<Option<f64>>], k: usize) -> (Vec<f6
         .iter()
         .filter_map(|r| r.lap_ticks.get(k).map(|&t| f64::from(t)))
         .collect();
-    let x = xo.iter().filter_map(|v| v.get(k).copied().flatten()).collect();
+    let x = xo
+        .iter()
+        .filter_map(|v| v.get(k).copied().flatten())
+        .collect();
     (ticks, x)
 }
 
@@ -159,7 +162,9 @@ fn test(runs: &[&RunRecord], xo: &[Vec<Option<f64>>], laps: u32) -> LapTest {
     let (tn, xn) = lap_values(runs, xo, last);
     let w = stats::welch(&x1, &xn);
     let faster = w.is_some_and(|w| w.p < ALPHA)
-        && stats::mean(&xn).zip(stats::mean(&x1)).is_some_and(|(n, f)| n < f);
+        && stats::mean(&xn)
+            .zip(stats::mean(&x1))
+            .is_some_and(|(n, f)| n < f);
     let means = format!(
         "mean × optimum {} → {}",
         f2(stats::mean(&x1)),
@@ -226,7 +231,7 @@ pub fn summary_lines(r: &Report) -> String {
     }
     let _ = writeln!(
         s,
-        "laps: {} per run, tick limit {} per lap; mean × optimum per lap (completed):",
+        "laps: {} per run, tick limit {} per lap (completed and mean above: all laps); mean × optimum per lap (runs that completed it):",
         r.laps, r.tick_limit
     );
     for v in &r.variants {
@@ -366,7 +371,7 @@ pub fn csv(r: &Report) -> String {
 }
 
 /// The learning curve over laps: mean × optimum against lap, one line per variant,
-/// bars ± one s.d. (series nudged apart in x so their bars do not hide each other),
+/// bars +/- one s.d. (series nudged apart in x so their bars do not hide each other),
 /// and the bars.
 pub fn curve_data(r: &Report) -> (Curves, Vec<Bars>) {
     let with: Vec<&VariantReport> = r
@@ -403,7 +408,7 @@ pub fn curve_data(r: &Report) -> (Curves, Vec<Bars>) {
             r.experiment
         ),
         subtitle: format!(
-            "seed {}, {} runs/variant, {} laps, limit {} per lap; bars ± 1 s.d.; 1 = optimum",
+            "seed {}, {} runs/variant, {} laps, limit {} per lap; bars +/- 1 s.d.; 1 = optimum",
             r.seed, r.runs_per_variant, r.laps, r.tick_limit
         ),
         x_label: "lap".into(),

@@ -56,8 +56,9 @@ pub fn summary_table(exp: &Experiment, r: &Report) -> String {
     );
     for v in &r.variants {
         let t = exp.thesis_row(&v.name);
+        // with laps, ticks are of all laps: × optimum is per lap (the Laps section)
         let ratio = match (v.mean_ticks, r.optimal_ticks) {
-            (Some(m), Some(o)) if o > 0 => format!("{:.2}", m / f64::from(o)),
+            (Some(m), Some(o)) if o > 0 && r.laps <= 1 => format!("{:.2}", m / f64::from(o)),
             _ => "—".into(),
         };
         let _ = writeln!(
@@ -513,8 +514,9 @@ fn md_results(s: &mut String, exp: &Experiment, r: &Report) {
                 xs.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             )
         };
+        // with laps, ticks are of all laps: × optimum is per lap (the Laps section)
         let ratio = match (v.mean_ticks, r.optimal_ticks) {
-            (Some(m), Some(o)) if o > 0 => format!("{:.2}", m / f64::from(o)),
+            (Some(m), Some(o)) if o > 0 && r.laps <= 1 => format!("{:.2}", m / f64::from(o)),
             _ => "—".into(),
         };
         let _ = writeln!(
