@@ -419,3 +419,30 @@ fn print_exploration() {
         );
     }
 }
+
+#[test]
+fn relighting_the_sequence_keeps_the_pose_and_tick_and_lights_light_1() {
+    let w = World::builtin("crill-lights").expect("world");
+    let path = w.optimal_path().expect("optimum").clone();
+    let mut sim = host_sim::world::Sim::new(&w, 1);
+    assert!(!sim.relight_sequence(), "refused while light 1 is lit");
+    for &m in &path.moves {
+        sim.step(m);
+    }
+    assert!(sim.is_done() && sim.lights_extinguished() == 5);
+    let (pose, tick) = (sim.pose(), sim.tick());
+    assert!(sim.relight_sequence());
+    assert!(!sim.is_done());
+    assert_eq!(sim.lights_extinguished(), 0);
+    assert_eq!(sim.current_light(), Some(0));
+    assert!(sim.light_on(0) && !sim.light_on(4));
+    assert_eq!((sim.pose(), sim.tick()), (pose, tick));
+    // the optimum of the next lap is searched from here, and is a real path: replayed
+    // from this pose it puts the five lights out again on its last tick
+    let next = w.optimum_from(pose).expect("path from the lap's start");
+    for (i, &m) in next.moves.iter().enumerate() {
+        let out = sim.step(m);
+        assert_eq!(out.done, i + 1 == next.moves.len(), "tick {}", i + 1);
+    }
+    assert_eq!(sim.lights_extinguished(), 5);
+}

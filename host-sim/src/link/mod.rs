@@ -761,7 +761,7 @@ struct RecMark {
     lights: usize,
     dwell: u32,
     success_tick: Option<u32>,
-    /// Laps begun, and whether the last of them was completed.
+    /// Laps begun, and the end tick of the last of them (`None`: in progress).
     laps: usize,
     last_lap_end: Option<u32>,
 }
@@ -1071,8 +1071,12 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             .iter()
             .filter(|l| l.end_tick.is_some())
             .count();
-        if done >= laps.max(1) as usize || !self.sim.relight_sequence() {
+        if done >= laps.max(1) as usize {
             return true;
+        }
+        if !self.sim.relight_sequence() {
+            // the world's own max_ticks ended the run with this lap: laps are missing
+            return false;
         }
         self.rec.laps.push(Lap {
             start_tick: self.tick,
