@@ -406,6 +406,9 @@ fn crill_mlp_keeps_exploring_in_every_lap() {
     }
 }
 
+/// Prints the per-lap figures docs/EXPERIMENTS.md quotes (exploration / punished /
+/// rewarded share of ticks, crill-mlp, seed 1); a diagnostic, not a guard:
+/// `cargo test -p host-sim --test issue_14_laps print_exploration -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn print_exploration() {
