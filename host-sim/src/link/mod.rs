@@ -268,6 +268,15 @@ pub enum Goal {
     /// Every light of the sequence extinguished (ch. 6–7).
     #[default]
     FinalLight,
+    /// The light sequence completed `laps` times (`--laps`): when the last light goes
+    /// out, light 1 comes on again and the run goes on from the robot's place with
+    /// the controller as it is (no reset, no new handshake). The tick limit applies
+    /// to each lap ([`RunOptions::tick_limit`]); [`RunResult::laps`] records each.
+    /// `Laps { laps: 1 }` runs exactly as [`Goal::FinalLight`].
+    Laps {
+        /// Laps to complete (≥ 1).
+        laps: u32,
+    },
     /// (Open-light worlds.) The robot has been within touching distance of light
     /// `light` for `ticks` consecutive ticks without a bump (see docs/EXPERIMENTS.md,
     /// the Meeden criterion).
@@ -314,7 +323,8 @@ pub const DEFAULT_CURVE_BUCKET: u32 = 250;
 /// How to run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunOptions {
-    /// A run that has not met its goal after this many ticks fails.
+    /// A run that has not met its goal after this many ticks fails. With
+    /// [`Goal::Laps`]: per lap (a lap that takes longer fails the run).
     pub tick_limit: u32,
     /// When the goal is met: stop (true) or go on to the tick limit (false; learning
     /// curves over the whole budget).
@@ -364,6 +374,24 @@ pub struct TrajPoint {
     pub y: f64,
     /// Heading in degrees (counter-clockwise from east).
     pub heading: f64,
+}
+
+/// One lap of the light sequence ([`Goal::Laps`]; a [`Goal::FinalLight`] run has one).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Lap {
+    /// Ticks stepped when the lap began (0 for the first).
+    pub start_tick: u32,
+    /// The robot's pose when the lap began (the world's start pose for the first).
+    pub start: Pose,
+    /// Ticks stepped when its last light went out (`None`: not completed).
+    pub end_tick: Option<u32>,
+}
+
+impl Lap {
+    /// Ticks the lap took, if completed.
+    pub fn ticks(&self) -> Option<u32> {
+        self.end_tick.map(|e| e.saturating_sub(self.start_tick))
+    }
 }
 
 /// A fault the driver recovered from.
@@ -433,6 +461,10 @@ pub struct RunResult {
     /// What a byte-stream link counted during this run (retries, CRC drops, resyncs,
     /// stale replies, injected faults); `None` on links that count nothing.
     pub link: Option<LinkStats>,
+    /// The laps of the light sequence begun, in order (light-sequence goals; empty
+    /// for [`Goal::Dwell`]): the completed ones, then the one the run stopped in, if
+    /// any.
+    pub laps: Vec<Lap>,
 }
 
 impl RunResult {
@@ -821,7 +853,7 @@ pub fn run<T: Transport + ?Sized>(
 ) -> Result<RunResult, DriverError> {
     let link_at_start = transport.link_stats();
     let mut d = Driver::start(transport, spec, opts)?;
-    while d.tick < opts.tick_limit && !d.sim.is_done() {
+    while d.tick.saturating_sub(d.rec.lap_start()) < opts.tick_limit && !d.sim.is_done() {
         if d.checkpoint_due() {
             match d.take_checkpoint() {
                 Ok(()) => {}
@@ -891,6 +923,13 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             opts.record_trajectory,
         );
         rec.push_point(traj_point(&sim));
+        if !matches!(opts.goal, Goal::Dwell { .. }) {
+            rec.laps.push(Lap {
+                start_tick: 0,
+                start: sim.pose(),
+                end_tick: None,
+            });
+        }
         Ok(Driver {
             transport,
             spec,
@@ -967,12 +1006,17 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
     /// Whether the run's goal is met after this step; the first time, it is recorded.
     fn goal_met(&mut self, out: &StepOutcome) -> bool {
         let sim = &self.sim;
+        let sequence_done = self.spec.world.task == Task::Sequence
+            && sim.lights_extinguished() >= sim.light_count()
+            && sim.light_count() > 0;
         let met = match self.opts.goal {
             Goal::FinalLight => {
-                self.spec.world.task == Task::Sequence
-                    && sim.lights_extinguished() >= sim.light_count()
-                    && sim.light_count() > 0
+                if sequence_done && out.extinguished.is_some() {
+                    self.end_lap();
+                }
+                sequence_done
             }
+            Goal::Laps { laps } => sequence_done && self.lap_done(out, laps),
             Goal::Dwell { light, ticks } => {
                 let touch = self.spec.world.touch_distance();
                 let near = self.spec.world.lights.get(light).is_some_and(|l| {
@@ -992,6 +1036,45 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             self.rec.success_tick = Some(self.tick);
             return true;
         }
+        false
+    }
+
+    /// Records the end of the lap in progress (on the step its last light went out).
+    fn end_lap(&mut self) {
+        let tick = self.tick;
+        if let Some(l) = self.rec.laps.last_mut()
+            && l.end_tick.is_none()
+        {
+            l.end_tick = Some(tick);
+        }
+    }
+
+    /// [`Goal::Laps`], with every light out: the lap ends; whether it was the last
+    /// one, else the sequence starts again from here.
+    fn lap_done(&mut self, out: &StepOutcome, laps: u32) -> bool {
+        if out.extinguished.is_none() {
+            // the sequence was over before this step (only after the goal was met)
+            return true;
+        }
+        self.end_lap();
+        let done = self
+            .rec
+            .laps
+            .iter()
+            .filter(|l| l.end_tick.is_some())
+            .count();
+        if done >= laps.max(1) as usize {
+            return true;
+        }
+        if !self.sim.relight_sequence() {
+            // the world's own max_ticks ended the run with this lap: laps are missing
+            return false;
+        }
+        self.rec.laps.push(Lap {
+            start_tick: self.tick,
+            start: self.sim.pose(),
+            end_tick: None,
+        });
         false
     }
 
@@ -1091,6 +1174,7 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             ack: self.ack,
             clean_shutdown,
             link,
+            laps: rec.laps,
         }
     }
 }

@@ -13,7 +13,7 @@
 //! from then on (the start and the final pose are always kept), so a run of any length
 //! is drawn whole at bounded memory; runs shorter than the cap keep every point.
 
-use super::TrajPoint;
+use super::{Lap, TrajPoint};
 
 /// Most trajectory points a run keeps (32 bytes each: 32 MiB); see the module docs.
 pub const MAX_TRAJECTORY_POINTS: usize = 1 << 20;
@@ -57,6 +57,9 @@ pub(crate) struct Recorder {
     pub dwell: u32,
     /// When the goal was met.
     pub success_tick: Option<u32>,
+    /// Laps begun (light-sequence goals; at most `--laps`); the first is pushed at the
+    /// start.
+    pub laps: Vec<Lap>,
 }
 
 /// The record at a checkpoint (restored by [`Recorder::rollback`]).
@@ -71,6 +74,9 @@ pub(crate) struct RecMark {
     lights: usize,
     dwell: u32,
     success_tick: Option<u32>,
+    /// Laps begun, and the end tick of the last of them (`None`: in progress).
+    laps: usize,
+    last_lap_end: Option<u32>,
 }
 
 impl RecMark {
@@ -86,6 +92,8 @@ impl RecMark {
             lights: 0,
             dwell: 0,
             success_tick: None,
+            laps: 1,
+            last_lap_end: None,
         }
     }
 }
@@ -195,7 +203,14 @@ impl Recorder {
             lights: self.light_ticks.len(),
             dwell: self.dwell,
             success_tick: self.success_tick,
+            laps: self.laps.len(),
+            last_lap_end: self.laps.last().and_then(|l| l.end_tick),
         }
+    }
+
+    /// Ticks stepped when the lap in progress began.
+    pub fn lap_start(&self) -> u32 {
+        self.laps.last().map_or(0, |l| l.start_tick)
     }
 
     /// Back to `m` (a mark of this record): what was recorded after it is undone.
@@ -225,6 +240,10 @@ impl Recorder {
         self.light_ticks.truncate(m.lights);
         self.dwell = m.dwell;
         self.success_tick = m.success_tick;
+        self.laps.truncate(m.laps);
+        if let Some(l) = self.laps.last_mut() {
+            l.end_tick = m.last_lap_end;
+        }
     }
 }
 
