@@ -316,6 +316,7 @@ fn lap_diagnostics(exp: &str, variant: &str, index: u32, laps: u32) -> Vec<[f64;
     let spec = experiments::run_spec(&world, v, 1, index);
     let mut opts = experiments::run_options(&e, limit, None);
     opts.goal = Goal::Laps { laps };
+    opts.record_ticks = true; // r.signals below
     let mut t = Explore {
         inner: InProc::new(),
         per_tick: Vec::new(),
