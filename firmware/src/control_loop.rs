@@ -720,9 +720,24 @@ impl<C: Build> ControlLoop<C> {
     /// `buf[..n]` and encodes the reply into `buf` (the request is decoded into a
     /// `Message` first, which owns its data). `None`: no reply is due. Out of line:
     /// the request and the reply live in this frame only, not in the caller's.
+    ///
+    /// `n > MAX_FRAME` is a frame the link could not fit into `buf` (its bytes are
+    /// gone): counted as rejected and answered `Fault{BadFrame, detail: 2}` (`TooLong`),
+    /// exactly as a frame of that length handed to [`ControlLoop::handle_frame`] is.
     #[inline(never)]
     fn serve_frame(&mut self, buf: &mut [u8; MAX_FRAME], n: usize) -> Option<usize> {
-        let answer = self.answer_frame(buf.get(..n).unwrap_or(buf));
+        let answer = match buf.get(..n) {
+            Some(frame) => self.answer_frame(frame),
+            None => {
+                bump(&mut self.counters.frames);
+                bump(&mut self.counters.rejected_frames);
+                let e = DecodeError::TooLong {
+                    len: n,
+                    max: MAX_FRAME,
+                };
+                Some(Message::Fault(e.fault(self.last_tick)))
+            }
+        };
         // `buf` holds MAX_FRAME bytes, which fits every message.
         match &answer {
             Some(m) => encode_reply(m, buf),

@@ -7,7 +7,7 @@
 //! ```text
 //! firmware --run NAME [--root PATH] [--wait busy-poll|blocking|adaptive[:<n>us]]
 //!          [--timeout-ms MS] [--host-timeout MS] [--connect-timeout MS]
-//!          [--warmup-ticks K] [--count-allocs]
+//!          [--host-pid PID] [--warmup-ticks K] [--count-allocs]
 //! firmware --stdio                  # byte stream on stdin/stdout (COBS + CRC frames)
 //! firmware --serial PATH[@BAUD]     # byte stream on a serial port or pseudo-terminal
 //! ```
@@ -18,8 +18,24 @@
 //! line on stderr.
 //! - `--timeout-ms`: the link's own deadline (send backpressure); default 2000.
 //! - `--connect-timeout`: how long to wait for the host to attach; default 10000.
-//! - `--host-timeout`: after this long without a frame the host is looked up; if its
-//!   node is dead or absent the runner exits 3 with a message saying so. Default 2000.
+//! - `--host-timeout`: after this long without a frame the host is looked up (iceoryx2's
+//!   node state, 0.2–0.5 ms a look, repeated every receive slice of 50 ms while the
+//!   silence lasts); if its node is dead or absent the runner exits 3 with a message
+//!   saying so. Default 500.
+//! - `--host-pid PID`: the host's process (host-sim passes its own). Checked after
+//!   every receive slice (50 ms) and every attach slice, in every state, connected or
+//!   not: once that process is gone (or a zombie, or this runner, started as its
+//!   child, was re-parented away from it) the runner closes its end and exits 3 within
+//!   one slice. Cheap (`getppid`/`kill(pid, 0)`: no allocation, no file system).
+//!   Without it, a host that dies before it attached is noticed by its dead node (a
+//!   look every attach slice); one that never started is only noticed at
+//!   `--connect-timeout`.
+//! - A 179–512-byte frame (larger than any message; `protocol::MAX_FRAME` is 178) is
+//!   answered `Fault{BadFrame, detail: 2}` (too long) and counted as rejected, like
+//!   any undecodable frame; frames of another publisher than the host's on the
+//!   run's service are dropped by the link and counted (exit line).
+//! - Fault schedule (test hook): `CRILL_FIRMWARE_FAULT` / `CRILL_FIRMWARE_FAULT_DIR`,
+//!   module `faults`.
 //! - `--warmup-ticks K`: ticks after which the steady state starts for the heap report
 //!   below; default [`WARMUP_TICKS`].
 //! - `--count-allocs`: print the heap report line below at exit (counting is always on;
@@ -69,8 +85,12 @@ use firmware::link::Link;
 use protocol::Message;
 use protocol_shm::{LinkConfig, Role, ShmError, ShmLink};
 
+#[path = "firmware/faults.rs"]
+mod faults;
 #[path = "firmware/stream.rs"]
 mod stream;
+
+use faults::{Phase, Schedule};
 
 /// Ticks before the steady state of the heap report begins (the first ticks may
 /// connect ports and map segments lazily).
@@ -168,6 +188,8 @@ enum BoardError {
     HostDead { silent: Duration },
     /// The host closed its end without `Shutdown`.
     HostClosed,
+    /// The host's process (`--host-pid`) is gone.
+    HostExited { pid: u32, silent: Duration },
     /// Anything else on the link.
     Link(ShmError),
 }
@@ -217,6 +239,11 @@ impl Tags {
 struct BoardLink {
     link: ShmLink,
     host_timeout: Duration,
+    host: HostWatch,
+    /// The fault schedule (test hook), if one is set.
+    faults: Option<Schedule>,
+    /// Frames larger than the control loop's buffer, answered as too long.
+    oversize: u64,
     last_frame: Instant,
     tags: Tags,
     warmup_ticks: u64,
@@ -277,10 +304,23 @@ impl Link for BoardLink {
         if STOP.load(Ordering::Relaxed) {
             return Err(BoardError::Stopped);
         }
-        match self.link.recv(buf, SLICE) {
+        let got = match self.link.recv(buf, SLICE) {
+            Ok(n) => Ok(n),
+            // Larger than any message: drop it in place; the control loop answers it
+            // as too long (`n > buf.len()`, see `firmware::link::Link::recv`).
+            Err(ShmError::BufferTooSmall { len, .. }) => {
+                self.oversize += 1;
+                self.link.recv_with(Duration::ZERO, |f| f.len()).map(|n| n.max(len))
+            }
+            Err(e) => Err(e),
+        };
+        match got {
             Ok(n) => {
                 self.frames += 1;
                 self.last_frame = Instant::now();
+                if let (Some(f), Some(frame)) = (self.faults.as_mut(), buf.get(..n)) {
+                    f.at_request(frame);
+                }
                 Ok(Some(n))
             }
             Err(ShmError::Timeout { .. }) | Err(ShmError::Interrupted { .. }) => {
@@ -289,6 +329,9 @@ impl Link for BoardLink {
                     return Err(BoardError::Stopped);
                 }
                 let silent = self.last_frame.elapsed();
+                if let Some(pid) = self.host.gone() {
+                    return Err(BoardError::HostExited { pid, silent });
+                }
                 if silent >= self.host_timeout && !deep(|| self.link.peer_alive()) {
                     return Err(BoardError::HostDead { silent });
                 }
@@ -300,14 +343,80 @@ impl Link for BoardLink {
     }
 }
 
+/// Watches the host's process (`--host-pid`), without allocating.
+#[derive(Clone, Copy, Debug)]
+struct HostWatch {
+    /// The host's pid, if given.
+    pid: Option<u32>,
+    /// Whether this process was started as the host's child (then re-parenting is
+    /// the exact, immediate sign of its death; pid reuse cannot fool it).
+    child: bool,
+}
+
+impl HostWatch {
+    #[allow(unsafe_code)] // libc's getppid (see `Counting`)
+    fn new(pid: Option<u32>) -> HostWatch {
+        // SAFETY: getppid has no preconditions.
+        let parent = unsafe { libc::getppid() };
+        HostWatch {
+            pid,
+            child: pid.is_some_and(|p| i64::from(parent) == i64::from(p)),
+        }
+    }
+
+    /// The host's pid once its process is gone.
+    #[allow(unsafe_code)] // libc's getppid and kill (see `Counting`)
+    fn gone(&self) -> Option<u32> {
+        let pid = self.pid?;
+        let raw = libc::pid_t::try_from(pid).ok()?;
+        let gone = if self.child {
+            // SAFETY: getppid has no preconditions.
+            unsafe { libc::getppid() != raw }
+        } else {
+            // SAFETY: kill with signal 0 only checks that the process exists.
+            let missing = unsafe { libc::kill(raw, 0) } != 0
+                && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH);
+            missing || is_zombie(pid)
+        };
+        gone.then_some(pid)
+    }
+}
+
+/// Whether `/proc/<pid>/stat` says the process is a zombie (dead, not yet reaped).
+fn is_zombie(pid: u32) -> bool {
+    let mut path = [0u8; 32];
+    let mut w = path.as_mut_slice();
+    if std::io::Write::write_fmt(&mut w, format_args!("/proc/{pid}/stat")).is_err() {
+        return false;
+    }
+    let len = 32 - w.len();
+    let Some(p) = path.get(..len).and_then(|b| std::str::from_utf8(b).ok()) else {
+        return false;
+    };
+    let mut buf = [0u8; 512];
+    let Ok(n) = std::fs::File::open(p).and_then(|mut f| std::io::Read::read(&mut f, &mut buf))
+    else {
+        return false;
+    };
+    let stat = buf.get(..n).unwrap_or_default();
+    // "pid (comm) S ...": the state follows the last ')'.
+    stat.iter()
+        .rposition(|b| *b == b')')
+        .and_then(|i| stat.get(i + 2))
+        .is_some_and(|s| *s == b'Z')
+}
+
 /// Settings from the command line.
 struct Args {
     cfg: LinkConfig,
     host_timeout: Duration,
     connect_timeout: Duration,
+    host_pid: Option<u32>,
     warmup_ticks: u64,
     /// `--count-allocs`: print the heap report at exit.
     report_heap: bool,
+    /// The fault schedule from the environment (test hook, module `faults`).
+    faults: Option<Schedule>,
 }
 
 /// What the control thread hands back to `main`.
@@ -319,6 +428,10 @@ enum Outcome {
         exit: Exit<BoardError>,
         counters: Counters,
         heap: HeapReport,
+        /// Frames of another publisher than the host's, dropped by the link.
+        foreign: u64,
+        /// Frames too large for the control loop's buffer (answered as too long).
+        oversize: u64,
     },
 }
 
@@ -335,16 +448,24 @@ fn control(args: Args, tags: Tags) -> Outcome {
             };
         }
     };
-    if let Err(e) = deep(|| link.wait_for_peer(args.connect_timeout)) {
+    let host = HostWatch::new(args.host_pid);
+    let mut faults = args.faults;
+    if let Some(f) = faults.as_mut() {
+        f.at(Phase::Attach);
+    }
+    if let Err(message) = attach(&mut link, args.connect_timeout, host) {
         deep(|| drop(link));
         return Outcome::NoLink {
             code: 3,
-            message: format!("firmware ({run}): the host did not attach: {e}"),
+            message: format!("firmware ({run}): {message}"),
         };
     }
     let mut board = BoardLink {
         link,
         host_timeout: args.host_timeout,
+        host,
+        faults,
+        oversize: 0,
         last_frame: Instant::now(),
         tags,
         warmup_ticks: args.warmup_ticks.max(1),
@@ -359,7 +480,12 @@ fn control(args: Args, tags: Tags) -> Outcome {
     // (a send that connects a new subscriber) also needs.
     let mut control: Box<ControlLoop<AnyController>> = Box::new(ControlLoop::new());
     let exit = control.run(&mut board);
+    if let (Exit::Shutdown, Some(f)) = (&exit, board.faults.as_mut()) {
+        f.at(Phase::Exit);
+    }
     board.close_report();
+    let foreign = board.link.foreign().frames;
+    let oversize = board.oversize;
     let heap = board.report.unwrap_or_default();
     // Dropping the link removes this end's resources.
     deep(|| drop(board));
@@ -367,6 +493,39 @@ fn control(args: Args, tags: Tags) -> Outcome {
         exit,
         counters: *control.counters(),
         heap,
+        foreign,
+        oversize,
+    }
+}
+
+/// Waits for the host in [`SLICE`]s up to `--connect-timeout`; between slices: a
+/// signal, the host's process gone (`--host-pid`), or a dead node and no alive one in
+/// the run (the host died before this end found it) end the wait at once.
+fn attach(link: &mut ShmLink, connect_timeout: Duration, host: HostWatch) -> Result<(), String> {
+    let start = Instant::now();
+    loop {
+        let left = connect_timeout.saturating_sub(start.elapsed());
+        match deep(|| link.wait_for_peer(left.min(SLICE))) {
+            Ok(()) => return Ok(()),
+            Err(e) if left <= SLICE => return Err(format!("the host did not attach: {e}")),
+            Err(_) => {}
+        }
+        if STOP.load(Ordering::Relaxed) {
+            return Err("stopped by a signal before the host attached; link closed".into());
+        }
+        if let Some(pid) = host.gone() {
+            return Err(format!(
+                "the host (pid {pid}) is gone before it attached; exiting after {} ms",
+                start.elapsed().as_millis()
+            ));
+        }
+        let nodes = deep(|| link.other_nodes());
+        if nodes.dead > 0 && nodes.alive == 0 {
+            return Err(format!(
+                "the host is gone before it attached (its node is dead); exiting after {} ms",
+                start.elapsed().as_millis()
+            ));
+        }
     }
 }
 
@@ -374,8 +533,8 @@ fn usage(msg: &str) -> ExitCode {
     eprintln!("firmware: {msg}");
     eprintln!(
         "usage: firmware --run NAME [--root PATH] [--wait busy-poll|blocking|adaptive[:<n>us]] \
-         [--timeout-ms MS] [--host-timeout MS] [--connect-timeout MS] [--warmup-ticks K] \
-         [--count-allocs]"
+         [--timeout-ms MS] [--host-timeout MS] [--connect-timeout MS] [--host-pid PID] \
+         [--warmup-ticks K] [--count-allocs]"
     );
     ExitCode::from(2)
 }
@@ -390,8 +549,10 @@ fn parse() -> Result<Args, String> {
     let (cfg, rest) = LinkConfig::from_args(std::env::args().skip(1)).map_err(|e| e.to_string())?;
     let mut args = Args {
         cfg,
-        host_timeout: Duration::from_secs(2),
+        host_timeout: Duration::from_millis(500),
         connect_timeout: Duration::from_secs(10),
+        host_pid: None,
+        faults: Schedule::from_env()?,
         warmup_ticks: WARMUP_TICKS,
         report_heap: false,
     };
@@ -399,6 +560,14 @@ fn parse() -> Result<Args, String> {
     while let Some(arg) = it.next() {
         match arg.as_str() {
             "--host-timeout" => args.host_timeout = millis(it.next(), "--host-timeout")?,
+            "--host-pid" => {
+                args.host_pid = Some(
+                    it.next()
+                        .and_then(|s| s.parse().ok())
+                        .filter(|p| *p > 0)
+                        .ok_or("--host-pid needs a process id")?,
+                );
+            }
             "--connect-timeout" => {
                 args.connect_timeout = millis(it.next(), "--connect-timeout")?;
             }
@@ -457,7 +626,7 @@ fn main() -> ExitCode {
             return ExitCode::from(3);
         }
     };
-    let (exit, c, heap) = match outcome {
+    let (exit, c, heap, foreign, oversize) = match outcome {
         Outcome::NoLink { code, message } => {
             eprintln!("{message}");
             return ExitCode::from(code);
@@ -466,7 +635,9 @@ fn main() -> ExitCode {
             exit,
             counters,
             heap,
-        } => (exit, counters, heap),
+            foreign,
+            oversize,
+        } => (exit, counters, heap, foreign, oversize),
     };
     if let Some(startup) = heap.startup.filter(|_| report_heap) {
         eprintln!(
@@ -493,6 +664,13 @@ fn main() -> ExitCode {
             );
             ExitCode::from(3)
         }
+        Exit::Link(BoardError::HostExited { pid, silent }) => {
+            eprintln!(
+                "firmware ({run}): the host (pid {pid}) is gone (last frame {} ms ago); exiting",
+                silent.as_millis()
+            );
+            ExitCode::from(3)
+        }
         Exit::Link(BoardError::HostClosed) => {
             eprintln!("firmware ({run}): the host closed the link without Shutdown; exiting");
             ExitCode::from(3)
@@ -504,8 +682,14 @@ fn main() -> ExitCode {
     };
     if c.rejected_frames > 0 || c.out_of_sequence > 0 || c.bad_shapes > 0 {
         eprintln!(
-            "firmware ({run}): rejected {} undecodable, {} out-of-sequence, {} misshapen frames",
+            "firmware ({run}): rejected {} undecodable ({oversize} too long), {} \
+             out-of-sequence, {} misshapen frames",
             c.rejected_frames, c.out_of_sequence, c.bad_shapes
+        );
+    }
+    if foreign > 0 {
+        eprintln!(
+            "firmware ({run}): dropped {foreign} frames of another publisher than the host's"
         );
     }
     code

@@ -22,6 +22,8 @@ pub trait Link {
 
     /// Receive one complete frame into `buf`, waiting no longer than the link's own
     /// deadline (a link without one, such as a blocking UART, waits for the next frame).
-    /// `Ok(None)`: nothing arrived in time.
+    /// `Ok(None)`: nothing arrived in time. `Ok(Some(n))` with `n > buf.len()`: a frame
+    /// of `n` bytes arrived that does not fit `buf` and was discarded; the control loop
+    /// answers it `Fault{BadFrame, detail: 2}` (too long) instead of stopping.
     fn recv(&mut self, buf: &mut [u8]) -> Result<Option<usize>, Self::Error>;
 }

@@ -92,9 +92,27 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("host-sim: {e}");
+            if let Some(sig) = crate::link::shm::stop_signal() {
+                return stopped_by(sig);
+            }
             ExitCode::FAILURE
         }
     }
+}
+
+/// After SIGINT/SIGTERM/SIGHUP ended an experiment: what was lost, and the exit status
+/// 128 + signal. An interrupted experiment writes no report (its statistics would be
+/// those of a different, partial experiment); runs that had finished are counted so the
+/// message says exactly what was lost.
+fn stopped_by(sig: i32) -> ExitCode {
+    eprintln!(
+        "host-sim: stopped by {}: {} runs had finished, the others were cut short; no report \
+         was written (rerun the experiment, or split long ones with --shard i/n and \
+         merge-results); every firmware process was shut down and its shared memory removed",
+        crate::link::shm::signal_name(sig),
+        crate::experiments::finished_runs()
+    );
+    ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
 }
 
 /// `host-sim experiment NAME [options]`.
@@ -176,17 +194,12 @@ fn run_experiment(args: &ExperimentArgs) -> Result<(), crate::experiments::Exper
     experiment::run_cli(args)
 }
 
-/// Ctrl-C while firmware processes run: stop every shared-memory transport (runs end,
-/// transports drop, firmware processes are reaped and their resources removed); a
-/// second Ctrl-C exits at once.
+/// Ctrl-C, SIGTERM or SIGHUP while firmware processes run: stop every shared-memory
+/// transport (runs end, transports drop, firmware processes are reaped and their
+/// resources removed); a second signal exits at once
+/// ([`crate::link::shm::install_stop_signals`]).
 fn install_ctrlc() {
-    let _ = ctrlc::set_handler(|| {
-        if crate::link::shm::stop_requested() {
-            std::process::exit(130);
-        }
-        eprintln!("host-sim: interrupted; shutting the firmware processes down");
-        crate::link::shm::request_stop();
-    });
+    crate::link::shm::install_stop_signals();
 }
 
 /// The `experiment merge` arguments of the headline, parsed like the command line.

@@ -317,6 +317,7 @@ fn run_record(
         },
         e => e,
     })?;
+    FINISHED_RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     Ok(record_of(
         r,
         spec.controller_seed,
@@ -324,6 +325,14 @@ fn run_record(
         exp.curve_bucket,
         module_count(variant.kind),
     ))
+}
+
+/// Runs of this process that finished (for the message after an interrupt).
+static FINISHED_RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// How many runs of this process's experiments finished so far.
+pub fn finished_runs() -> u64 {
+    FINISHED_RUNS.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Runs the experiment (this process's shard of it) and returns its report.

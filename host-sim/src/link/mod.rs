@@ -492,6 +492,9 @@ pub enum DriverError {
         restarts: u32,
         /// The last error.
         last: LinkError,
+        /// The phase of the run in which the board was lost the last time (`the first
+        /// Hello`, `tick 812`, `the restore after a restart`, …).
+        phase: String,
     },
 }
 
@@ -568,9 +571,14 @@ impl fmt::Display for DriverError {
                 "the motor command answering tick {sent} names tick {got}"
             ),
             DriverError::Checkpoint(e) => write!(f, "checkpoint: {e}"),
-            DriverError::TooManyRestarts { restarts, last } => write!(
+            DriverError::TooManyRestarts {
+                restarts,
+                last,
+                phase,
+            } => write!(
                 f,
-                "the board was lost again after {restarts} restarts: {last}"
+                "the board was lost again after {restarts} restarts (restart limit reached; \
+                 phase: {phase}): {last}"
             ),
         }
     }
@@ -822,7 +830,8 @@ pub fn run<T: Transport + ?Sized>(
             match d.take_checkpoint() {
                 Ok(()) => {}
                 Err(DriverError::Link { error, .. }) if error.is_recoverable() => {
-                    d.recover(error)?;
+                    let phase = format!("the checkpoint download at tick {}", d.tick);
+                    d.recover(error, phase)?;
                     continue;
                 }
                 Err(e) => return Err(e),
@@ -831,7 +840,8 @@ pub fn run<T: Transport + ?Sized>(
         let motor = match d.exchange_tick() {
             Ok(m) => m,
             Err(Step::Recover(error)) => {
-                d.recover(error)?;
+                let phase = format!("tick {}", d.tick);
+                d.recover(error, phase)?;
                 continue;
             }
             Err(Step::Fail(e)) => return Err(e),
@@ -842,6 +852,51 @@ pub fn run<T: Transport + ?Sized>(
         }
     }
     Ok(d.finish(link_at_start))
+}
+
+/// The run's first handshake. A board lost before or during it (a firmware that
+/// exited before attaching, or during the first `Hello`) is restarted like one lost
+/// later, within [`RunOptions::max_restarts`]; nothing of the run has happened yet, so
+/// there is nothing to roll back. Returns the ack, the restarts made and their faults.
+fn first_handshake<T: Transport + ?Sized>(
+    transport: &mut T,
+    hello: &Hello,
+    opts: &RunOptions,
+) -> Result<(HelloAck, u32, Vec<FaultEvent>), DriverError> {
+    let mut restarts = 0u32;
+    let mut faults = Vec::new();
+    let mut last: Option<LinkError> = None;
+    loop {
+        if let Some(error) = last.take() {
+            if restarts >= opts.max_restarts {
+                return Err(DriverError::TooManyRestarts {
+                    restarts,
+                    last: error,
+                    phase: "the first Hello (before tick 0)".into(),
+                });
+            }
+            restarts += 1;
+            faults.push(FaultEvent {
+                tick: 0,
+                error: error.to_string(),
+                restored_to: 0,
+                replayed: 0,
+            });
+            match transport.restart() {
+                Ok(()) => {}
+                Err(e) if e.is_recoverable() => {
+                    last = Some(e);
+                    continue;
+                }
+                Err(error) => return Err(DriverError::Link { tick: None, error }),
+            }
+        }
+        match handshake(transport, hello) {
+            Ok(a) => return Ok((a, restarts, faults)),
+            Err(DriverError::Link { error, .. }) if error.is_recoverable() => last = Some(error),
+            Err(e) => return Err(e),
+        }
+    }
 }
 
 /// How one tick's exchange went wrong.
@@ -878,7 +933,7 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
         opts: &'a RunOptions,
     ) -> Result<Self, DriverError> {
         let hello = spec.hello();
-        let ack = handshake(transport, &hello)?;
+        let (ack, restarts, faults) = first_handshake(transport, &hello, opts)?;
         let sim = Sim::new(&spec.world, spec.sim_seed);
         let mut rec = Recorder::default();
         if opts.record_trajectory {
@@ -894,8 +949,8 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
             rec,
             checkpoint: None,
             checkpoints: 0,
-            faults: Vec::new(),
-            restarts: 0,
+            faults,
+            restarts,
             tick: 0,
         })
     }
@@ -990,13 +1045,16 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
 
     /// Restarts the board, restores the last checkpoint (or starts over) and rolls the
     /// world and the record back to it.
-    fn recover(&mut self, error: LinkError) -> Result<(), DriverError> {
+    /// `phase` names where the board was lost (for the error if no restart is left).
+    fn recover(&mut self, error: LinkError, phase: String) -> Result<(), DriverError> {
         let mut last = error;
+        let mut phase = phase;
         loop {
             if self.restarts >= self.opts.max_restarts {
                 return Err(DriverError::TooManyRestarts {
                     restarts: self.restarts,
                     last,
+                    phase,
                 });
             }
             self.restarts += 1;
@@ -1006,20 +1064,24 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
                     self.roll_back(&last);
                     return Ok(());
                 }
-                Err(DriverError::Link { error, .. }) if error.is_recoverable() => last = error,
-                Err(e) => return Err(e),
+                Err((DriverError::Link { error, .. }, step)) if error.is_recoverable() => {
+                    last = error;
+                    phase = format!("{step} after a restart at tick {}", self.tick);
+                }
+                Err((e, _)) => return Err(e),
             }
         }
     }
 
-    /// A new board, the handshake, and the checkpoint written back.
-    fn restart_and_restore(&mut self) -> Result<HelloAck, DriverError> {
+    /// A new board, the handshake, and the checkpoint written back; a failure names
+    /// the step that failed.
+    fn restart_and_restore(&mut self) -> Result<HelloAck, (DriverError, &'static str)> {
         self.transport
             .restart()
-            .map_err(|error| DriverError::Link { tick: None, error })?;
-        let a = handshake(self.transport, &self.hello)?;
+            .map_err(|error| (DriverError::Link { tick: None, error }, "the start"))?;
+        let a = handshake(self.transport, &self.hello).map_err(|e| (e, "the Hello"))?;
         if let Some(c) = &self.checkpoint {
-            write_state(self.transport, &c.chunks)?;
+            write_state(self.transport, &c.chunks).map_err(|e| (e, "the restore"))?;
         }
         Ok(a)
     }

@@ -10,19 +10,36 @@
 //! driver recover ([`Transport::restart`]: kill and reap the old process, remove its
 //! stale resources, spawn a new one under a fresh run name).
 //!
+//! A firmware that exits (or never attaches) before the link is up does not fail
+//! [`ShmTransport::spawn`]: the transport starts without a board, and the first
+//! exchange reports [`LinkError::PeerLost`] naming the phase ("before attaching"), so
+//! the driver restarts it like any other lost board, within its restart limit.
+//!
+//! Every firmware process gets `--host-pid <this process>`: it exits within one 50 ms
+//! receive slice once this process is gone, in every state, connected or not.
+//!
+//! Frames that reach the host from another publisher than the board (a second
+//! process publishing on the run's reply service) are dropped by the link and
+//! counted; frames of the board that answer no request (undecodable, or a request
+//! kind) are skipped and counted while the reply deadline runs. Both appear in
+//! [`Transport::link_stats`] (only when non-zero, so clean runs report as before).
+//!
+//! The first transport of a process sweeps the leftovers of dead runs of earlier
+//! processes ([`protocol_shm::sweep_dead_runs`]).
+//!
 //! At drop the process is given a moment to exit after the driver's `Shutdown`, then
 //! killed and reaped, and the run's resources are removed: nothing is left in
 //! `/dev/shm` or the run's root.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 
 use protocol::Message;
 use protocol_shm::{LinkConfig, Role, ShmError, ShmLink, WaitStrategy};
 
-use super::{LinkError, Transport};
+use super::{LinkError, LinkStats, Transport};
 
 /// File name of the runner binary.
 pub const FIRMWARE_BIN: &str = "firmware";
@@ -34,6 +51,82 @@ pub const WAIT_ENV: &str = "CRILL_SHM_WAIT";
 
 /// Set by the host's Ctrl-C handler ([`request_stop`]); every exchange then fails.
 static STOP: AtomicBool = AtomicBool::new(false);
+/// The signal that asked to stop (0: none, or [`request_stop`] called directly).
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_stop_signal(sig: libc::c_int) {
+    if STOP.swap(true, Ordering::Relaxed) {
+        // A second signal: leave at once (the conventional 128 + signal).
+        // SAFETY: _exit is async-signal-safe.
+        #[allow(unsafe_code)]
+        unsafe {
+            libc::_exit(128 + sig)
+        };
+    }
+    STOP_SIGNAL.store(sig, Ordering::Relaxed);
+    let msg: &[u8] = match sig {
+        libc::SIGTERM => b"host-sim: interrupted by SIGTERM; shutting the firmware processes down\n",
+        libc::SIGHUP => b"host-sim: interrupted by SIGHUP (terminal closed); shutting the firmware processes down\n",
+        _ => b"host-sim: interrupted by SIGINT (Ctrl-C); shutting the firmware processes down\n",
+    };
+    // SAFETY: write(2) on stderr with a static buffer is async-signal-safe.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::write(2, msg.as_ptr().cast(), msg.len())
+    };
+}
+
+/// Installs handlers for SIGINT, SIGTERM and SIGHUP that [`request_stop`] (and say so
+/// on stderr): every transport's next exchange fails, runs end, transports drop, firmware
+/// processes are reaped and their resources removed. A second signal exits at once
+/// with status 128 + signal. [`stop_signal`] tells which signal it was.
+pub fn install_stop_signals() {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: a zeroed sigaction whose handler only touches atomics and calls
+        // async-signal-safe functions; the pointers are valid for the call.
+        #[allow(unsafe_code)]
+        unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_stop_signal as *const () as usize;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(sig, &action, std::ptr::null_mut());
+        }
+    }
+}
+
+/// The signal that stopped this process's transports (`SIGINT`, `SIGTERM`, `SIGHUP`
+/// as their numbers), if one did.
+pub fn stop_signal() -> Option<i32> {
+    Some(STOP_SIGNAL.load(Ordering::Relaxed)).filter(|s| *s != 0)
+}
+
+/// The name of signal `sig` as [`stop_signal`] gives it.
+pub fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGINT => "SIGINT",
+        _ => "a signal",
+    }
+}
+
+/// Sweeps the leftovers of dead runs once per process (module docs).
+fn sweep_once() {
+    static SWEPT: std::sync::Once = std::sync::Once::new();
+    SWEPT.call_once(|| {
+        let r = protocol_shm::sweep_dead_runs();
+        if r.removed_anything() {
+            eprintln!(
+                "host-sim: removed the leftovers of dead earlier runs: {} dead nodes, {} run \
+                 directories, {} shared-memory segments",
+                r.dead_nodes, r.roots_removed, r.segments_removed
+            );
+        }
+        for p in r.problems.iter().take(3) {
+            eprintln!("host-sim: could not remove a leftover: {p}");
+        }
+    });
+}
 
 /// Asks every shared-memory transport of this process to stop: the next exchange fails
 /// with [`LinkError::Other`], runs end, transports drop (killing their firmware and
@@ -213,6 +306,12 @@ pub struct ShmTransport {
     rx: Vec<u8>,
     restarts: u32,
     exchanges: u64,
+    /// Why the last start left no board (the firmware exited or did not attach).
+    lost: Option<String>,
+    /// Frames of the board that answered no request, skipped.
+    stray: u64,
+    /// Foreign frames counted by the links of earlier boards of this transport.
+    foreign_before: protocol_shm::ForeignFrames,
 }
 
 impl std::fmt::Debug for ShmTransport {
@@ -230,12 +329,16 @@ fn shm(e: ShmError) -> LinkError {
 }
 
 impl ShmTransport {
-    /// Spawns a firmware process and waits until it has attached.
+    /// Spawns a firmware process and waits until it has attached. A firmware that
+    /// exits or does not attach in time leaves the transport without a board: the
+    /// first exchange then fails with [`LinkError::PeerLost`] (recoverable by a restart).
     ///
     /// # Errors
-    /// [`LinkError::Unavailable`] (no runner binary), or the link / process failure.
+    /// [`LinkError::Unavailable`] (no runner binary, it cannot be started), or the host
+    /// end of the link cannot be opened.
     pub fn spawn(opts: &ShmOptions) -> Result<ShmTransport, LinkError> {
         let bin = find_firmware(opts.firmware.as_deref())?;
+        sweep_once();
         let mut t = ShmTransport {
             board: None,
             cfg: LinkConfig::unique(&opts.prefix),
@@ -245,9 +348,30 @@ impl ShmTransport {
             rx: vec![0; protocol_shm::FRAME_CAPACITY],
             restarts: 0,
             exchanges: 0,
+            lost: None,
+            stray: 0,
+            foreign_before: protocol_shm::ForeignFrames::default(),
         };
-        t.start()?;
+        match t.start() {
+            Ok(()) => {}
+            Err(LinkError::PeerLost { detail }) => t.lost = Some(detail),
+            Err(e) => return Err(e),
+        }
         Ok(t)
+    }
+
+    /// What the current and earlier boards' links dropped as foreign frames.
+    fn foreign(&self) -> protocol_shm::ForeignFrames {
+        let now = self
+            .board
+            .as_ref()
+            .map(|b| b.link.foreign())
+            .unwrap_or_default();
+        protocol_shm::ForeignFrames {
+            frames: self.foreign_before.frames + now.frames,
+            publishers: self.foreign_before.publishers + now.publishers,
+            last_pid: now.last_pid.or(self.foreign_before.last_pid),
+        }
     }
 
     /// The firmware process's pid (for fault-injection tests).
@@ -302,6 +426,8 @@ impl ShmTransport {
             .arg(self.opts.host_timeout.as_millis().to_string())
             .arg("--connect-timeout")
             .arg(self.opts.connect_timeout.as_millis().to_string())
+            .arg("--host-pid")
+            .arg(std::process::id().to_string())
             .args(&self.opts.extra_args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -311,6 +437,7 @@ impl ShmTransport {
                 reason: format!("cannot start the firmware {}: {e}", self.bin.display()),
             })?;
         let mut board = Board { link, child };
+        self.lost = None;
         // Wait in slices: a runner that exits (or Ctrl-C) ends the wait early.
         let started = Instant::now();
         let attached = loop {
@@ -332,8 +459,10 @@ impl ShmTransport {
         if let Err(e) = attached {
             let _ = board.child.kill();
             let _ = board.child.wait();
+            drop(board);
+            let _ = protocol_shm::cleanup_stale(&self.cfg);
             return Err(LinkError::PeerLost {
-                detail: format!("the firmware did not attach: {e}"),
+                detail: format!("the firmware did not attach (phase: attach): {e}"),
             });
         }
         self.board = Some(board);
@@ -352,6 +481,10 @@ impl ShmTransport {
     /// Kills and reaps the process, drops the link, removes the run's resources.
     fn stop_board(&mut self, grace: Duration) {
         if let Some(Board { link, mut child }) = self.board.take() {
+            let f = link.foreign();
+            self.foreign_before.frames += f.frames;
+            self.foreign_before.publishers += f.publishers;
+            self.foreign_before.last_pid = f.last_pid.or(self.foreign_before.last_pid);
             let start = Instant::now();
             loop {
                 match child.try_wait() {
@@ -373,17 +506,24 @@ impl ShmTransport {
 
     /// Sends `frame` and waits for one reply into `self.rx`.
     fn roundtrip(&mut self, len: usize) -> Result<usize, LinkError> {
+        self.send_request(len)?;
+        self.await_reply(Instant::now())
+    }
+
+    /// Sends the request in `self.tx[..len]`.
+    fn send_request(&mut self, len: usize) -> Result<(), LinkError> {
         let frame = self.tx.get(..len).unwrap_or(&self.tx);
         if stop_requested() {
-            return Err(LinkError::Other("interrupted (Ctrl-C)".into()));
+            return Err(interrupted());
         }
-        let timeout = self.opts.reply_timeout;
         let Some(board) = self.board.as_mut() else {
             return Err(LinkError::PeerLost {
-                detail: "no firmware process".into(),
+                detail: self
+                    .lost
+                    .clone()
+                    .unwrap_or_else(|| "no firmware process".into()),
             });
         };
-        let exited = |b: &mut Board| matches!(b.child.try_wait(), Ok(Some(_)));
         match board.link.send(frame) {
             Ok(()) => {}
             Err(ShmError::PeerGone { .. }) => {
@@ -396,7 +536,19 @@ impl ShmTransport {
             }
             Err(e) => return Err(shm(e)),
         }
-        let start = Instant::now();
+        Ok(())
+    }
+
+    /// Waits for one frame of the board into `self.rx`, until `start` + the reply
+    /// deadline.
+    fn await_reply(&mut self, start: Instant) -> Result<usize, LinkError> {
+        let timeout = self.opts.reply_timeout;
+        let Some(board) = self.board.as_mut() else {
+            return Err(LinkError::PeerLost {
+                detail: "no firmware process".into(),
+            });
+        };
+        let exited = |b: &mut Board| matches!(b.child.try_wait(), Ok(Some(_)));
         // Receive in slices so a dead process is noticed before the full deadline.
         let slice = Duration::from_millis(100).min(timeout);
         loop {
@@ -404,7 +556,7 @@ impl ShmTransport {
                 Ok(n) => return Ok(n),
                 Err(ShmError::Timeout { .. }) | Err(ShmError::Interrupted { .. }) => {
                     if stop_requested() {
-                        return Err(LinkError::Other("interrupted (Ctrl-C)".into()));
+                        return Err(interrupted());
                     }
                     if exited(board) || !board.link.peer_alive() {
                         return Err(LinkError::PeerLost {
@@ -432,14 +584,49 @@ impl ShmTransport {
     }
 }
 
+/// The error every exchange returns once a stop was requested.
+fn interrupted() -> LinkError {
+    LinkError::Other(match stop_signal() {
+        Some(sig) => format!("interrupted ({})", signal_name(sig)),
+        None => "interrupted (Ctrl-C)".into(),
+    })
+}
+
+/// Whether `m` can answer a request (the board never sends a request kind).
+fn is_reply(m: &Message) -> bool {
+    !matches!(
+        m,
+        Message::Hello(_) | Message::Sensor(_) | Message::StateRead { .. } | Message::Reset { .. }
+    )
+}
+
 impl Transport for ShmTransport {
     fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
         self.exchanges += 1;
         let n = protocol::encode(request, &mut self.tx)
             .map_err(|e| LinkError::Encode(e.to_string()))?;
-        let len = self.roundtrip(n)?;
-        let bytes = self.rx.get(..len).unwrap_or(&self.rx);
-        protocol::decode(bytes).map_err(|e| LinkError::Decode(e.to_string()))
+        self.send_request(n)?;
+        let start = Instant::now();
+        // Frames of the board that answer no request are counted and skipped while the
+        // deadline runs (frames of other publishers never get here: the link drops them).
+        loop {
+            let len = self.await_reply(start)?;
+            let bytes = self.rx.get(..len).unwrap_or(&self.rx);
+            match protocol::decode(bytes) {
+                Ok(m) if is_reply(&m) => return Ok(m),
+                _ => self.stray += 1,
+            }
+        }
+    }
+
+    fn link_stats(&self) -> Option<LinkStats> {
+        let f = self.foreign();
+        (f.frames > 0 || self.stray > 0).then(|| LinkStats {
+            foreign_frames: f.frames,
+            foreign_pid: f.last_pid,
+            stray_frames: self.stray,
+            ..LinkStats::default()
+        })
     }
 
     fn name(&self) -> &str {
@@ -449,13 +636,19 @@ impl Transport for ShmTransport {
     fn restart(&mut self) -> Result<(), LinkError> {
         if stop_requested() {
             self.stop_board(Duration::ZERO);
-            return Err(LinkError::Other("interrupted (Ctrl-C)".into()));
+            return Err(interrupted());
         }
-        if let Some(pid) = self.firmware_pid() {
-            eprintln!(
+        match (self.firmware_pid(), &self.lost) {
+            (Some(pid), _) => eprintln!(
                 "host-sim: firmware pid {pid} (run {}) lost; starting a new firmware process",
                 self.cfg.run
-            );
+            ),
+            (None, Some(why)) => eprintln!(
+                "host-sim: the firmware of run {} was lost ({why}); starting a new firmware \
+                 process",
+                self.cfg.run
+            ),
+            (None, None) => {}
         }
         self.stop_board(Duration::ZERO);
         self.restarts += 1;

@@ -217,6 +217,21 @@ pub struct LinkStats {
     pub dropped_bytes: u64,
     /// Injected: frames duplicated.
     pub duplicated_frames: u64,
+    /// Frames on the board's reply service from another publisher than the board (a
+    /// second process publishing there), dropped by the shared-memory link.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub foreign_frames: u64,
+    /// The process id of the last such publisher, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub foreign_pid: Option<u32>,
+    /// Frames from the board itself that answered no request (undecodable, or a
+    /// request kind such as `Sensor` or `Hello`), skipped while waiting for the reply.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub stray_frames: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 impl LinkStats {
@@ -236,6 +251,9 @@ impl LinkStats {
             duplicated_frames: self
                 .duplicated_frames
                 .saturating_sub(earlier.duplicated_frames),
+            foreign_frames: self.foreign_frames.saturating_sub(earlier.foreign_frames),
+            foreign_pid: self.foreign_pid,
+            stray_frames: self.stray_frames.saturating_sub(earlier.stray_frames),
         }
     }
 
@@ -252,6 +270,31 @@ impl LinkStats {
         self.flipped_bits += other.flipped_bits;
         self.dropped_bytes += other.dropped_bytes;
         self.duplicated_frames += other.duplicated_frames;
+        self.foreign_frames += other.foreign_frames;
+        self.foreign_pid = other.foreign_pid.or(self.foreign_pid);
+        self.stray_frames += other.stray_frames;
+    }
+
+    /// Who misbehaved on this link, in words (`None`: nobody): frames injected by
+    /// another publisher, and frames of the board that answered no request.
+    pub fn misbehaviour(&self) -> Option<String> {
+        let mut parts = Vec::new();
+        if self.foreign_frames > 0 {
+            let pid = self
+                .foreign_pid
+                .map_or_else(String::new, |p| format!(" (pid {p})"));
+            parts.push(format!(
+                "{} frames injected by another publisher{pid} were skipped",
+                self.foreign_frames
+            ));
+        }
+        if self.stray_frames > 0 {
+            parts.push(format!(
+                "the board sent {} frames that answered no request (skipped)",
+                self.stray_frames
+            ));
+        }
+        (!parts.is_empty()).then(|| parts.join("; "))
     }
 }
 

@@ -75,7 +75,25 @@ pub fn summary_table(exp: &Experiment, r: &Report) -> String {
                 .map_or_else(|| "—".to_string(), |m| format!("{m:.1}")),
         );
     }
+    for line in link_notes(r) {
+        let _ = writeln!(s, "{line}");
+    }
     s
+}
+
+/// One line per run whose link saw a misbehaving peer (frames injected by another
+/// publisher, frames of the board that answered nothing); none for clean runs.
+pub fn link_notes(r: &Report) -> Vec<String> {
+    let mut out = Vec::new();
+    for v in &r.variants {
+        for (i, l) in v.link.iter().enumerate() {
+            if let Some(text) = l.as_ref().and_then(|l| l.misbehaviour()) {
+                let run = v.run_index.get(i).copied().unwrap_or(i as u32);
+                out.push(format!("link: {} run {run}: {text}", v.name));
+            }
+        }
+    }
+    out
 }
 
 /// How a claim fared.
@@ -422,6 +440,14 @@ pub fn report_md(exp: &Experiment, r: &Report) -> String {
     let mut s = String::new();
     md_heading(&mut s, exp, r);
     md_results(&mut s, exp, r);
+    let notes = link_notes(r);
+    if !notes.is_empty() {
+        let _ = writeln!(s, "## Link\n");
+        for n in notes {
+            let _ = writeln!(s, "- {n}");
+        }
+        let _ = writeln!(s);
+    }
     md_lights(&mut s, r);
     md_modules(&mut s, r);
     md_welch(&mut s, r);

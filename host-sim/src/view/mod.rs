@@ -277,7 +277,7 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         Err(e) => return usage(&e),
     };
     if args.transport.is_external() {
-        let _ = ctrlc::set_handler(crate::link::shm::request_stop);
+        crate::link::shm::install_stop_signals();
     }
     let mut app = match ViewApp::new(opts) {
         Ok(a) => a,
@@ -318,6 +318,17 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         && p.exists()
     {
         println!("recordings of this session: {}", p.display());
+    }
+    if let Some(sig) = crate::link::shm::stop_signal() {
+        // The board (a firmware process) is shut down and its resources removed when
+        // `app` drops, before the process exits.
+        drop(app);
+        eprintln!(
+            "host-sim view: stopped by {}; the board was shut down and its shared memory \
+             removed",
+            crate::link::shm::signal_name(sig)
+        );
+        return ExitCode::from(u8::try_from(128 + sig).unwrap_or(1));
     }
     match res {
         Ok(()) => ExitCode::SUCCESS,

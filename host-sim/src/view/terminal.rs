@@ -122,7 +122,7 @@ fn frame_loop(
                 app.handle_key(key);
             }
         }
-        if app.quit_requested() {
+        if app.quit_requested() || crate::link::shm::stop_requested() {
             return Ok(());
         }
         let now = Instant::now();

@@ -322,21 +322,9 @@ impl LinkConfig {
 
     /// The iceoryx2 config of this run: defaults, with this run's root and prefix.
     pub(crate) fn iceoryx2_config(&self) -> Result<iceoryx2::config::Config, ShmError> {
-        use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString};
         self.validate()?;
         let root = self.iceoryx2_root();
-        let root_str = root.to_str().unwrap_or_default();
-        let mut config = iceoryx2::config::Config::default();
-        let root_path = IoxPath::new(root_str.as_bytes()).map_err(|e| ShmError::InvalidConfig {
-            what: format!("iceoryx2 rejects root {root_str:?}: {e:?}"),
-        })?;
-        config.global.set_root_path(&root_path);
-        let prefix = self.iceoryx2_prefix();
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|e| ShmError::InvalidConfig {
-                what: format!("iceoryx2 rejects prefix {prefix:?}: {e:?}"),
-            })?;
-        Ok(config)
+        iceoryx2_config_for(root.to_str().unwrap_or_default(), &self.iceoryx2_prefix())
     }
 
     /// An iceoryx2 config file (TOML) with this run's root and prefix, all else default:
@@ -447,6 +435,23 @@ fn base36(mut v: u64) -> String {
 
 /// Whether `path` is the default root area (used to decide whether removing the root
 /// directory on drop is ours to do).
+/// iceoryx2's default config with `root` (ending in `/`) and `prefix`.
+pub(crate) fn iceoryx2_config_for(
+    root: &str,
+    prefix: &str,
+) -> Result<iceoryx2::config::Config, ShmError> {
+    use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString};
+    let mut config = iceoryx2::config::Config::default();
+    let root_path = IoxPath::new(root.as_bytes()).map_err(|e| ShmError::InvalidConfig {
+        what: format!("iceoryx2 rejects root {root:?}: {e:?}"),
+    })?;
+    config.global.set_root_path(&root_path);
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| ShmError::InvalidConfig {
+        what: format!("iceoryx2 rejects prefix {prefix:?}: {e:?}"),
+    })?;
+    Ok(config)
+}
+
 pub(crate) fn is_default_root(cfg: &LinkConfig) -> bool {
     cfg.root.is_none()
 }

@@ -7,6 +7,7 @@ mod error;
 mod link;
 pub mod service;
 mod stats;
+mod sweep;
 
 pub use config::{
     DEFAULT_ROOT_DIR, DEFAULT_SPIN, DEFAULT_TIMEOUT, LinkConfig, MAX_RUN_LEN, Role, WaitStrategy,
@@ -17,9 +18,10 @@ pub use echo::{
 };
 pub use error::ShmError;
 pub use link::{
-    EVENT_DATA, EVENT_DEAD, EVENT_GOODBYE, EVENT_ID_MAX, IpcShmLink, MAX_PUBLISHERS,
-    MAX_SUBSCRIBERS, SUBSCRIBER_BUFFER, ShmLink, ShmLinkOf,
+    EVENT_DATA, EVENT_DEAD, EVENT_GOODBYE, EVENT_ID_MAX, ForeignFrames, IpcShmLink,
+    MAX_PUBLISHERS, MAX_SUBSCRIBERS, OtherNodes, SUBSCRIBER_BUFFER, ShmLink, ShmLinkOf,
 };
+pub use sweep::{SWEEP_GRACE, SweepReport, sweep_dead_runs, sweep_dead_runs_in};
 pub use service::ServiceKind;
 pub use stats::RttStats;
 

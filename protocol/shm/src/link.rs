@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use iceoryx2::identifiers::UniqueNodeId;
+use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -100,6 +101,13 @@ pub struct ShmLinkOf<S: Service> {
     peer: Option<UniqueNodeId>,
     /// The peer's subscriber id (shared with the backpressure handler).
     peer_subscriber: Arc<Mutex<Option<u128>>>,
+    /// The peer's publisher on the incoming service: frames of any other publisher are
+    /// dropped and counted ([`ShmLinkOf::foreign`]).
+    peer_publisher: Option<UniquePublisherId>,
+    /// Frames dropped because another publisher than the peer's sent them.
+    foreign: ForeignFrames,
+    /// The last foreign publisher seen (its pid is looked up once per publisher).
+    last_foreign: Option<UniquePublisherId>,
     /// A frame that did not fit the caller's buffer.
     pending: Option<Sample<S, Frame, ()>>,
     /// A goodbye/dead event arrived and has not been explained yet.
@@ -121,11 +129,37 @@ impl<S: Service> core::fmt::Debug for ShmLinkOf<S> {
     }
 }
 
+/// Frames that reached this end from a publisher other than the peer (a second
+/// process publishing on the run's service: garbage, stray or replayed frames). They
+/// are dropped before the caller sees them; see [`ShmLinkOf::foreign`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ForeignFrames {
+    /// Frames dropped.
+    pub frames: u64,
+    /// Distinct foreign publishers seen (counted when a frame of a publisher other
+    /// than the previous foreign one arrives).
+    pub publishers: u64,
+    /// The process id of the last foreign publisher's node, when iceoryx2 knows it.
+    pub last_pid: Option<u32>,
+}
+
+/// Nodes of a run other than this end's, by state ([`ShmLinkOf::other_nodes`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OtherNodes {
+    /// Alive nodes (their process holds the node's monitor lock).
+    pub alive: usize,
+    /// Dead nodes (the process is gone; its resources are stale).
+    pub dead: usize,
+    /// Nodes that could not be read (being created or removed, or partial).
+    pub unknown: usize,
+}
+
 /// Outcome of one look for the peer.
 enum PeerSearch {
     Found {
         node: UniqueNodeId,
         subscriber: u128,
+        publisher: UniquePublisherId,
     },
     Missing(String),
 }
@@ -216,6 +250,9 @@ impl<S: Service> ShmLinkOf<S> {
             in_name,
             peer: None,
             peer_subscriber,
+            peer_publisher: None,
+            foreign: ForeignFrames::default(),
+            last_foreign: None,
             pending: None,
             goodbye: false,
             _root: root_dirs,
@@ -255,6 +292,7 @@ impl<S: Service> ShmLinkOf<S> {
     pub fn wait_for_peer(&mut self, timeout: Duration) -> Result<(), ShmError> {
         let start = Instant::now();
         self.peer = None;
+        self.peer_publisher = None;
         if let Ok(mut p) = self.peer_subscriber.lock() {
             *p = None;
         }
@@ -263,8 +301,13 @@ impl<S: Service> ShmLinkOf<S> {
         self.goodbye = false;
         loop {
             match self.find_peer()? {
-                PeerSearch::Found { node, subscriber } => {
+                PeerSearch::Found {
+                    node,
+                    subscriber,
+                    publisher,
+                } => {
                     self.peer = Some(node);
+                    self.peer_publisher = Some(publisher);
                     if let Ok(mut p) = self.peer_subscriber.lock() {
                         *p = Some(subscriber);
                     }
@@ -421,10 +464,71 @@ impl<S: Service> ShmLinkOf<S> {
         }
     }
 
-    fn try_sample(&self) -> Result<Option<Sample<S, Frame, ()>>, ShmError> {
-        self.in_sub
-            .receive()
-            .map_err(|e| transport("receive", &self.in_name, e))
+    /// The next sample of the peer's publisher; samples of any other publisher are
+    /// dropped and counted (before `wait_for_peer` found a peer, every sample counts).
+    fn try_sample(&mut self) -> Result<Option<Sample<S, Frame, ()>>, ShmError> {
+        loop {
+            let sample = self
+                .in_sub
+                .receive()
+                .map_err(|e| transport("receive", &self.in_name, e))?;
+            let Some(sample) = sample else {
+                return Ok(None);
+            };
+            let from = sample.header().publisher_id();
+            match self.peer_publisher {
+                Some(p) if p != from => self.count_foreign(from),
+                _ => return Ok(Some(sample)),
+            }
+        }
+    }
+
+    /// Counts a frame of foreign publisher `from` (looks its pid up once per publisher).
+    fn count_foreign(&mut self, from: UniquePublisherId) {
+        self.foreign.frames = self.foreign.frames.saturating_add(1);
+        if self.last_foreign == Some(from) {
+            return;
+        }
+        self.last_foreign = Some(from);
+        self.foreign.publishers = self.foreign.publishers.saturating_add(1);
+        let mut node = None;
+        self.in_service.dynamic_config().list_publishers(|d| {
+            if d.publisher_id == from {
+                node = Some(d.node_id);
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        });
+        self.foreign.last_pid = node
+            .and_then(|n| n.pid::<S>().ok())
+            .and_then(|p| u32::try_from(p.value()).ok());
+    }
+
+    /// Frames dropped so far because a publisher other than the peer's sent them (a
+    /// second process publishing on this run's incoming service). The receive calls
+    /// never return such a frame once [`ShmLinkOf::wait_for_peer`] has found the peer.
+    pub fn foreign(&self) -> ForeignFrames {
+        self.foreign
+    }
+
+    /// The run's nodes other than this end's, by state (lists the run's root: a few
+    /// file-system calls per node; for start-up and timeouts, not for every frame).
+    /// A board whose host never attached uses it to tell "not started yet" (no node)
+    /// from "died" (a dead node and no alive one).
+    pub fn other_nodes(&self) -> OtherNodes {
+        let me = *self.node.id();
+        let mut n = OtherNodes::default();
+        let _ = Node::<S>::list(self.node.config(), |state| {
+            match state {
+                NodeState::Alive(v) if *v.id() != me => n.alive += 1,
+                NodeState::Dead(_) => n.dead += 1,
+                NodeState::Alive(_) => {}
+                _ => n.unknown += 1,
+            }
+            CallbackProgression::Continue
+        });
+        n
     }
 
     fn next_sample(&mut self, timeout: Duration) -> Result<Sample<S, Frame, ()>, ShmError> {
@@ -568,7 +672,8 @@ impl<S: Service> ShmLinkOf<S> {
         let mut why = Vec::new();
         for (node, subscriber) in candidates {
             let mut missing = Vec::new();
-            if !has_publisher(&self.in_service, node) {
+            let publisher = find_publisher(&self.in_service, node);
+            if publisher.is_none() {
                 missing.push(format!("publisher on {:?}", self.in_name));
             }
             if !has_listener(&self.out_event, node) {
@@ -577,17 +682,21 @@ impl<S: Service> ShmLinkOf<S> {
             if !has_notifier(&self.in_event, node) {
                 missing.push(format!("notifier on event {:?}", self.in_name));
             }
-            if !missing.is_empty() {
+            let Some(publisher) = publisher.filter(|_| missing.is_empty()) else {
                 why.push(format!(
                     "node {} lacks {}",
                     node.value(),
                     missing.join(", ")
                 ));
                 continue;
-            }
+            };
             match iceoryx2::testing::get_node_state::<S>(&node, self.node.config()) {
                 Ok(Some(NodeState::Alive(_))) => {
-                    return Ok(PeerSearch::Found { node, subscriber });
+                    return Ok(PeerSearch::Found {
+                        node,
+                        subscriber,
+                        publisher,
+                    });
                 }
                 Ok(Some(NodeState::Dead(_))) => why.push(format!(
                     "node {} is dead (stale resources; cleanup_stale removes them)",
@@ -639,14 +748,17 @@ fn backpressure(
     }
 }
 
-fn has_publisher<S: Service>(
+/// The publisher `node` has on service `s`, if any.
+fn find_publisher<S: Service>(
     s: &publish_subscribe::PortFactory<S, Frame, ()>,
     node: UniqueNodeId,
-) -> bool {
-    let mut found = false;
+) -> Option<UniquePublisherId> {
+    let mut found = None;
     s.dynamic_config().list_publishers(|d| {
-        found |= d.node_id == node;
-        stop_if(found)
+        if d.node_id == node {
+            found = Some(d.publisher_id);
+        }
+        stop_if(found.is_some())
     });
     found
 }
