@@ -310,7 +310,9 @@ impl Link for BoardLink {
             // as too long (`n > buf.len()`, see `firmware::link::Link::recv`).
             Err(ShmError::BufferTooSmall { len, .. }) => {
                 self.oversize += 1;
-                self.link.recv_with(Duration::ZERO, |f| f.len()).map(|n| n.max(len))
+                self.link
+                    .recv_with(Duration::ZERO, |f| f.len())
+                    .map(|n| n.max(len))
             }
             Err(e) => Err(e),
         };
@@ -439,6 +441,21 @@ enum Outcome {
 /// exits, closes the link (removing this end's resources). Runs on [`CONTROL_STACK`].
 fn control(args: Args, tags: Tags) -> Outcome {
     let run = args.cfg.run.clone();
+    // A host that opened its end and died before this process started left a dead node
+    // (looked at before opening: creating our node may clean it away).
+    if let Ok(n) = deep(|| protocol_shm::run_nodes(&args.cfg))
+        && n.dead > 0
+        && n.alive == 0
+    {
+        let _ = deep(|| protocol_shm::cleanup_stale(&args.cfg));
+        return Outcome::NoLink {
+            code: 3,
+            message: format!(
+                "firmware ({run}): the host is gone before it attached (its node is dead); \
+                 exiting"
+            ),
+        };
+    }
     let mut link = match deep(|| ShmLink::open(Role::Board, &args.cfg)) {
         Ok(l) => l,
         Err(e) => {
@@ -484,7 +501,7 @@ fn control(args: Args, tags: Tags) -> Outcome {
         f.at(Phase::Exit);
     }
     board.close_report();
-    let foreign = board.link.foreign().frames;
+    let foreign = deep(|| board.link.foreign().frames);
     let oversize = board.oversize;
     let heap = board.report.unwrap_or_default();
     // Dropping the link removes this end's resources.

@@ -390,7 +390,8 @@ pub struct RunResult {
     pub motor: Option<Vec<u8>>,
     /// Trajectory, if recorded.
     pub trajectory: Option<Vec<TrajPoint>>,
-    /// Faults recovered from.
+    /// Faults recovered from, one per restart (a restart whose handshake or restore
+    /// failed in turn is recorded with `replayed` 0).
     pub faults: Vec<FaultEvent>,
     /// Checkpoints downloaded.
     pub checkpoints: u32,
@@ -1065,6 +1066,14 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
                     return Ok(());
                 }
                 Err((DriverError::Link { error, .. }, step)) if error.is_recoverable() => {
+                    // This restart was spent too: record it (one fault per restart).
+                    let restored_to = self.checkpoint.as_ref().map_or(0, |c| c.tick);
+                    self.faults.push(FaultEvent {
+                        tick: self.tick,
+                        error: format!("{step} after a restart: {error}"),
+                        restored_to,
+                        replayed: 0,
+                    });
                     last = error;
                     phase = format!("{step} after a restart at tick {}", self.tick);
                 }

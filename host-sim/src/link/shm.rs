@@ -48,6 +48,10 @@ pub const FIRMWARE_ENV: &str = "CRILL_FIRMWARE";
 /// Environment variable with the default wait strategy of both ends
 /// (`busy-poll`, `blocking`, `adaptive[:<n>us]`).
 pub const WAIT_ENV: &str = "CRILL_SHM_WAIT";
+/// Environment variable with the reply deadline in milliseconds
+/// ([`ShmOptions::reply_timeout`], default 10,000): a stopped or hung firmware is
+/// restarted after this long.
+pub const REPLY_TIMEOUT_ENV: &str = "CRILL_SHM_REPLY_MS";
 
 /// Set by the host's Ctrl-C handler ([`request_stop`]); every exchange then fails.
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -201,7 +205,8 @@ impl Default for ShmOptions {
 
 impl ShmOptions {
     /// The defaults, with the runner from [`set_default_firmware`] (the CLI's
-    /// `--firmware PATH`) or else `$CRILL_FIRMWARE`, and `$CRILL_SHM_WAIT`, applied.
+    /// `--firmware PATH`) or else `$CRILL_FIRMWARE`, `$CRILL_SHM_WAIT` and
+    /// `$CRILL_SHM_REPLY_MS` applied.
     pub fn from_env() -> ShmOptions {
         let mut o = ShmOptions {
             firmware: default_firmware()
@@ -211,6 +216,13 @@ impl ShmOptions {
         if let Some(w) = std::env::var(WAIT_ENV).ok().and_then(|s| s.parse().ok()) {
             o.wait = w;
             o.board_wait = w;
+        }
+        if let Some(ms) = std::env::var(REPLY_TIMEOUT_ENV)
+            .ok()
+            .and_then(|s| s.parse::<u64>().ok())
+            .filter(|ms| *ms > 0)
+        {
+            o.reply_timeout = Duration::from_millis(ms);
         }
         o
     }

@@ -229,6 +229,9 @@ pub fn headless(
     let mut ticks = 0u64;
     let mut first = app.memory_footprint();
     for i in 0..frames {
+        if crate::link::shm::stop_requested() {
+            break;
+        }
         let t0 = Instant::now();
         let due = app.ticks_due(period);
         let deadline = t0 + period.mul_f64(terminal::FRAME_BUDGET);
@@ -302,7 +305,12 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         };
     }
     if args.headless {
-        return match headless(&mut app, args.frames, args.fps, size.0, size.1) {
+        let res = headless(&mut app, args.frames, args.fps, size.0, size.1);
+        let app = match stopped(app) {
+            Ok(code) => return code,
+            Err(app) => app,
+        };
+        return match res {
             Ok(r) => {
                 print_report(&app, &r, args.fps);
                 ExitCode::SUCCESS
@@ -319,16 +327,8 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
     {
         println!("recordings of this session: {}", p.display());
     }
-    if let Some(sig) = crate::link::shm::stop_signal() {
-        // The board (a firmware process) is shut down and its resources removed when
-        // `app` drops, before the process exits.
-        drop(app);
-        eprintln!(
-            "host-sim view: stopped by {}; the board was shut down and its shared memory \
-             removed",
-            crate::link::shm::signal_name(sig)
-        );
-        return ExitCode::from(u8::try_from(128 + sig).unwrap_or(1));
+    if let Ok(code) = stopped(app) {
+        return code;
     }
     match res {
         Ok(()) => ExitCode::SUCCESS,
@@ -337,6 +337,21 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// After SIGINT/SIGTERM/SIGHUP: drops `app` (its board, a firmware process, is shut
+/// down and its resources removed), says so, and gives the exit status 128 + signal.
+/// `Err(app)` (handed back) when no signal stopped the viewer.
+fn stopped(app: ViewApp) -> Result<ExitCode, ViewApp> {
+    let Some(sig) = crate::link::shm::stop_signal() else {
+        return Err(app);
+    };
+    drop(app);
+    eprintln!(
+        "host-sim view: stopped by {}; the board was shut down and its shared memory removed",
+        crate::link::shm::signal_name(sig)
+    );
+    Ok(ExitCode::from(u8::try_from(128 + sig).unwrap_or(1)))
 }
 
 fn print_report(app: &ViewApp, r: &HeadlessReport, fps: u32) {

@@ -446,9 +446,10 @@ pub(crate) fn iceoryx2_config_for(
         what: format!("iceoryx2 rejects root {root:?}: {e:?}"),
     })?;
     config.global.set_root_path(&root_path);
-    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| ShmError::InvalidConfig {
-        what: format!("iceoryx2 rejects prefix {prefix:?}: {e:?}"),
-    })?;
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| ShmError::InvalidConfig {
+            what: format!("iceoryx2 rejects prefix {prefix:?}: {e:?}"),
+        })?;
     Ok(config)
 }
 

@@ -18,12 +18,12 @@ pub use echo::{
 };
 pub use error::ShmError;
 pub use link::{
-    EVENT_DATA, EVENT_DEAD, EVENT_GOODBYE, EVENT_ID_MAX, ForeignFrames, IpcShmLink,
-    MAX_PUBLISHERS, MAX_SUBSCRIBERS, OtherNodes, SUBSCRIBER_BUFFER, ShmLink, ShmLinkOf,
+    EVENT_DATA, EVENT_DEAD, EVENT_GOODBYE, EVENT_ID_MAX, ForeignFrames, IpcShmLink, MAX_PUBLISHERS,
+    MAX_SUBSCRIBERS, OtherNodes, SUBSCRIBER_BUFFER, ShmLink, ShmLinkOf,
 };
-pub use sweep::{SWEEP_GRACE, SweepReport, sweep_dead_runs, sweep_dead_runs_in};
 pub use service::ServiceKind;
 pub use stats::RttStats;
+pub use sweep::{SWEEP_GRACE, SweepReport, sweep_dead_runs, sweep_dead_runs_in};
 
 /// Largest frame (bytes) the link carries. Every encoded `protocol::Message` fits:
 /// [`protocol::MAX_FRAME`] is checked against it at compile time.
@@ -44,6 +44,19 @@ pub fn cleanup_stale(cfg: &LinkConfig) -> Result<usize, ShmError> {
     let removed = link::cleanup_dead(&config, &root)?;
     link::remove_empty_root(&config, &root, cfg.root.is_none());
     Ok(removed)
+}
+
+/// The nodes of run `cfg` right now, by state, without opening anything (an absent
+/// root has none). A board started after its host died sees the host's dead node here
+/// before its own node is created (iceoryx2 may remove dead nodes when one is created).
+pub fn run_nodes(cfg: &LinkConfig) -> Result<OtherNodes, ShmError> {
+    if !cfg.iceoryx2_root().exists() {
+        return Ok(OtherNodes::default());
+    }
+    Ok(link::count_nodes::<service::Pooled>(
+        &cfg.iceoryx2_config()?,
+        None,
+    ))
 }
 
 /// Files iceoryx2 holds for run `cfg` right now: everything under its root directory and

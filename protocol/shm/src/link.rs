@@ -483,33 +483,38 @@ impl<S: Service> ShmLinkOf<S> {
         }
     }
 
-    /// Counts a frame of foreign publisher `from` (looks its pid up once per publisher).
+    /// Counts a frame of foreign publisher `from`: two counters and an id, nothing
+    /// deeper (this is the per-frame path; the pid is looked up in `foreign`).
     fn count_foreign(&mut self, from: UniquePublisherId) {
         self.foreign.frames = self.foreign.frames.saturating_add(1);
-        if self.last_foreign == Some(from) {
-            return;
+        if self.last_foreign != Some(from) {
+            self.last_foreign = Some(from);
+            self.foreign.publishers = self.foreign.publishers.saturating_add(1);
         }
-        self.last_foreign = Some(from);
-        self.foreign.publishers = self.foreign.publishers.saturating_add(1);
-        let mut node = None;
-        self.in_service.dynamic_config().list_publishers(|d| {
-            if d.publisher_id == from {
-                node = Some(d.node_id);
-                CallbackProgression::Stop
-            } else {
-                CallbackProgression::Continue
-            }
-        });
-        self.foreign.last_pid = node
-            .and_then(|n| n.pid::<S>().ok())
-            .and_then(|p| u32::try_from(p.value()).ok());
     }
 
     /// Frames dropped so far because a publisher other than the peer's sent them (a
     /// second process publishing on this run's incoming service). The receive calls
     /// never return such a frame once [`ShmLinkOf::wait_for_peer`] has found the peer.
+    /// `last_pid` is looked up now (listing the service's publishers: iceoryx2's deep
+    /// stack, a few µs), so it is known while that publisher is still attached.
     pub fn foreign(&self) -> ForeignFrames {
-        self.foreign
+        let mut f = self.foreign;
+        if let Some(from) = self.last_foreign {
+            let mut node = None;
+            self.in_service.dynamic_config().list_publishers(|d| {
+                if d.publisher_id == from {
+                    node = Some(d.node_id);
+                    CallbackProgression::Stop
+                } else {
+                    CallbackProgression::Continue
+                }
+            });
+            f.last_pid = node
+                .and_then(|n| n.pid::<S>().ok())
+                .and_then(|p| u32::try_from(p.value()).ok());
+        }
+        f
     }
 
     /// The run's nodes other than this end's, by state (lists the run's root: a few
@@ -517,18 +522,7 @@ impl<S: Service> ShmLinkOf<S> {
     /// A board whose host never attached uses it to tell "not started yet" (no node)
     /// from "died" (a dead node and no alive one).
     pub fn other_nodes(&self) -> OtherNodes {
-        let me = *self.node.id();
-        let mut n = OtherNodes::default();
-        let _ = Node::<S>::list(self.node.config(), |state| {
-            match state {
-                NodeState::Alive(v) if *v.id() != me => n.alive += 1,
-                NodeState::Dead(_) => n.dead += 1,
-                NodeState::Alive(_) => {}
-                _ => n.unknown += 1,
-            }
-            CallbackProgression::Continue
-        });
-        n
+        count_nodes::<S>(self.node.config(), Some(*self.node.id()))
     }
 
     fn next_sample(&mut self, timeout: Duration) -> Result<Sample<S, Frame, ()>, ShmError> {
@@ -858,6 +852,24 @@ fn retry_in_flux<T, E: core::fmt::Debug>(
             }
         }
     }
+}
+
+/// The nodes under `config`'s root and prefix other than `me`, by state.
+pub(crate) fn count_nodes<S: Service>(
+    config: &iceoryx2::config::Config,
+    me: Option<UniqueNodeId>,
+) -> OtherNodes {
+    let mut n = OtherNodes::default();
+    let _ = Node::<S>::list(config, |state| {
+        match state {
+            NodeState::Alive(v) if Some(*v.id()) != me => n.alive += 1,
+            NodeState::Dead(_) => n.dead += 1,
+            NodeState::Alive(_) => {}
+            _ => n.unknown += 1,
+        }
+        CallbackProgression::Continue
+    });
+    n
 }
 
 /// Removes the stale resources of every dead node under `config`'s root and prefix.

@@ -91,7 +91,13 @@ pub fn sweep_dead_runs_in(base: &Path, shm_dir: &Path, grace: Duration) -> Sweep
             let Some(hash) = segment_hash(&name) else {
                 continue;
             };
-            if base.join(hash).exists() || in_use.contains(&name) || !older_than(&e.path(), grace)
+            // Its root may live under another temp dir (another TMPDIR): the standard one
+            // is checked too; any other is protected by the in-use test and the grace.
+            let elsewhere = Path::new("/tmp").join(DEFAULT_ROOT_DIR).join(hash);
+            if base.join(hash).exists()
+                || elsewhere.exists()
+                || in_use.contains(&name)
+                || !older_than(&e.path(), grace)
             {
                 continue;
             }
@@ -135,7 +141,9 @@ fn sweep_root(
         CallbackProgression::Continue
     });
     if let Err(e) = listed {
-        report.problems.push(format!("{root_str}: listing nodes: {e:?}"));
+        report
+            .problems
+            .push(format!("{root_str}: listing nodes: {e:?}"));
     }
     if alive > 0 {
         report.live += 1;
@@ -184,7 +192,10 @@ fn sweep_root(
 
 /// Whether `name` is a run hash as [`crate::LinkConfig`] writes it: 12 lowercase hex digits.
 fn is_run_hash(name: &str) -> bool {
-    name.len() == 12 && name.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+    name.len() == 12
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
 }
 
 /// The run hash of a `/dev/shm` entry named `cr<hash>_…`.
@@ -229,7 +240,12 @@ fn segments_in_use() -> HashSet<String> {
         return used;
     };
     for p in procs.flatten() {
-        if !p.file_name().to_string_lossy().bytes().all(|b| b.is_ascii_digit()) {
+        if !p
+            .file_name()
+            .to_string_lossy()
+            .bytes()
+            .all(|b| b.is_ascii_digit())
+        {
             continue;
         }
         if let Ok(maps) = std::fs::read_to_string(p.path().join("maps")) {
