@@ -276,10 +276,16 @@ fn frames_injected_by_a_second_publisher_are_skipped_and_counted_on_both_sides()
     let r = link::run(&mut t, &spec, &opts);
     stop.store(true, Ordering::Relaxed);
     let sent = inj.join().expect("injector");
-    let r = r.expect("the run completes despite the injected frames");
+    let fw_log = || std::fs::read_to_string(&log).unwrap_or_default();
+    let r = r.unwrap_or_else(|e| panic!("the run failed: {e}; firmware: {}", fw_log()));
     assert!(sent > 0, "nothing was injected");
+    assert!(
+        r.faults.is_empty(),
+        "{:?}; firmware: {}",
+        r.faults,
+        fw_log()
+    );
     assert_same_run(&clean, &r, "injected");
-    assert!(r.faults.is_empty(), "{:?}", r.faults);
     let stats = r.link.expect("the link counted the injected frames");
     assert!(stats.foreign_frames > 0, "{stats:?}");
     assert_eq!(stats.foreign_pid, Some(std::process::id()), "{stats:?}");

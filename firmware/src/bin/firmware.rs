@@ -49,7 +49,9 @@
 //! reply — runs on those 64 KiB. Four rare calls into iceoryx2 need far more (opening
 //! the node, services and ports overflows 64 KiB: iceoryx2 keeps its config and paths
 //! on the stack): opening the link, waiting for the host, the host look-up after
-//! `--host-timeout` of silence, and closing the link. Those run on a separate
+//! `--host-timeout` of silence, and closing the link; also connecting to a publisher
+//! that joined the incoming service (a second process injecting frames: checked before
+//! every receive with one shared-memory read, `ShmLink::publishers_changed`). Those run on a separate
 //! [`DEEP_STACK`]-byte stack segment mapped for the call on the same thread
 //! (`stacker::grow`), never per tick. A stack overflow aborts the process (guard page),
 //! so a run that completes shows the per-frame path fits in 64 KiB.
@@ -303,6 +305,11 @@ impl Link for BoardLink {
     fn recv(&mut self, buf: &mut [u8]) -> Result<Option<usize>, BoardError> {
         if STOP.load(Ordering::Relaxed) {
             return Err(BoardError::Stopped);
+        }
+        // A publisher joined (or left) the incoming service: connect on the deep stack
+        // now, not inside the receive on the 64 KiB one (module docs, "Stack").
+        if self.link.publishers_changed() {
+            deep(|| self.link.connect_now());
         }
         let got = match self.link.recv(buf, SLICE) {
             Ok(n) => Ok(n),

@@ -106,8 +106,10 @@ pub struct ShmLinkOf<S: Service> {
     peer_publisher: Option<UniquePublisherId>,
     /// Frames dropped because another publisher than the peer's sent them.
     foreign: ForeignFrames,
-    /// The last foreign publisher seen (its pid is looked up once per publisher).
+    /// The last foreign publisher seen (its pid is looked up in `foreign`).
     last_foreign: Option<UniquePublisherId>,
+    /// Publishers on the incoming service when connections were last updated.
+    known_publishers: usize,
     /// A frame that did not fit the caller's buffer.
     pending: Option<Sample<S, Frame, ()>>,
     /// A goodbye/dead event arrived and has not been explained yet.
@@ -253,6 +255,7 @@ impl<S: Service> ShmLinkOf<S> {
             peer_publisher: None,
             foreign: ForeignFrames::default(),
             last_foreign: None,
+            known_publishers: 0,
             pending: None,
             goodbye: false,
             _root: root_dirs,
@@ -336,7 +339,8 @@ impl<S: Service> ShmLinkOf<S> {
     /// path shallow (the firmware runner's 64 KiB control stack relies on it).
     /// [`ShmLinkOf::wait_for_peer`] calls it once the peer is found. A failure here is
     /// not an error: the next `send` / `recv` tries again and reports it.
-    pub fn connect_now(&self) {
+    pub fn connect_now(&mut self) {
+        self.known_publishers = self.in_service.dynamic_config().number_of_publishers();
         let _ = self.out_pub.update_connections();
         let _ = self.in_sub.update_connections();
         let _ = self.out_notifier.update_connections();
@@ -491,6 +495,15 @@ impl<S: Service> ShmLinkOf<S> {
             self.last_foreign = Some(from);
             self.foreign.publishers = self.foreign.publishers.saturating_add(1);
         }
+    }
+
+    /// Whether the number of publishers on the incoming service changed since the last
+    /// [`ShmLinkOf::connect_now`] (one shared-memory read, no system call). A new
+    /// publisher (a second process injecting frames) makes the next receive connect
+    /// to it, iceoryx2's deepest per-frame call; a caller on a small stack (the
+    /// firmware runner) calls `connect_now` on a larger one first when this says so.
+    pub fn publishers_changed(&self) -> bool {
+        self.in_service.dynamic_config().number_of_publishers() != self.known_publishers
     }
 
     /// Frames dropped so far because a publisher other than the peer's sent them (a
