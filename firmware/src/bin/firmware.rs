@@ -311,7 +311,14 @@ impl Link for BoardLink {
         if self.link.publishers_changed() {
             deep(|| self.link.connect_now());
         }
-        let got = match self.link.recv(buf, SLICE) {
+        // While another publisher than the host's is attached, its samples (dropped by
+        // the link) reach iceoryx2's deepest receive path: receive on the deep stack.
+        let received = if self.link.incoming_publishers() > 1 {
+            deep(|| self.link.recv(buf, SLICE))
+        } else {
+            self.link.recv(buf, SLICE)
+        };
+        let got = match received {
             Ok(n) => Ok(n),
             // Larger than any message: drop it in place; the control loop answers it
             // as too long (`n > buf.len()`, see `firmware::link::Link::recv`).

@@ -506,6 +506,12 @@ impl<S: Service> ShmLinkOf<S> {
         self.in_service.dynamic_config().number_of_publishers() != self.known_publishers
     }
 
+    /// Publishers on the incoming service now (the peer's, plus any intruder's; one
+    /// shared-memory read).
+    pub fn incoming_publishers(&self) -> usize {
+        self.in_service.dynamic_config().number_of_publishers()
+    }
+
     /// Frames dropped so far because a publisher other than the peer's sent them (a
     /// second process publishing on this run's incoming service). The receive calls
     /// never return such a frame once [`ShmLinkOf::wait_for_peer`] has found the peer.
