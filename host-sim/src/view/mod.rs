@@ -306,10 +306,9 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
     }
     if args.headless {
         let res = headless(&mut app, args.frames, args.fps, size.0, size.1);
-        let app = match stopped(app) {
-            Ok(code) => return code,
-            Err(app) => app,
-        };
+        if crate::link::shm::stop_signal().is_some() {
+            return stopped(app);
+        }
         return match res {
             Ok(r) => {
                 print_report(&app, &r, args.fps);
@@ -327,8 +326,8 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
     {
         println!("recordings of this session: {}", p.display());
     }
-    if let Ok(code) = stopped(app) {
-        return code;
+    if crate::link::shm::stop_signal().is_some() {
+        return stopped(app);
     }
     match res {
         Ok(()) => ExitCode::SUCCESS,
@@ -341,17 +340,15 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
 
 /// After SIGINT/SIGTERM/SIGHUP: drops `app` (its board, a firmware process, is shut
 /// down and its resources removed), says so, and gives the exit status 128 + signal.
-/// `Err(app)` (handed back) when no signal stopped the viewer.
-fn stopped(app: ViewApp) -> Result<ExitCode, ViewApp> {
-    let Some(sig) = crate::link::shm::stop_signal() else {
-        return Err(app);
-    };
+/// Call it only when [`crate::link::shm::stop_signal`] is set.
+fn stopped(app: ViewApp) -> ExitCode {
+    let sig = crate::link::shm::stop_signal().unwrap_or(libc::SIGINT);
     drop(app);
     eprintln!(
         "host-sim view: stopped by {}; the board was shut down and its shared memory removed",
         crate::link::shm::signal_name(sig)
     );
-    Ok(ExitCode::from(u8::try_from(128 + sig).unwrap_or(1)))
+    ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
 }
 
 fn print_report(app: &ViewApp, r: &HeadlessReport, fps: u32) {
