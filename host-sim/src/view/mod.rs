@@ -229,6 +229,9 @@ pub fn headless(
     let mut ticks = 0u64;
     let mut first = app.memory_footprint();
     for i in 0..frames {
+        if crate::link::shm::stop_requested() {
+            break;
+        }
         let t0 = Instant::now();
         let due = app.ticks_due(period);
         let deadline = t0 + period.mul_f64(terminal::FRAME_BUDGET);
@@ -277,7 +280,7 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         Err(e) => return usage(&e),
     };
     if args.transport.is_external() {
-        let _ = ctrlc::set_handler(crate::link::shm::request_stop);
+        crate::link::shm::install_stop_signals();
     }
     let mut app = match ViewApp::new(opts) {
         Ok(a) => a,
@@ -302,7 +305,11 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
         };
     }
     if args.headless {
-        return match headless(&mut app, args.frames, args.fps, size.0, size.1) {
+        let res = headless(&mut app, args.frames, args.fps, size.0, size.1);
+        if crate::link::shm::stop_signal().is_some() {
+            return stopped(app);
+        }
+        return match res {
             Ok(r) => {
                 print_report(&app, &r, args.fps);
                 ExitCode::SUCCESS
@@ -319,6 +326,9 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
     {
         println!("recordings of this session: {}", p.display());
     }
+    if crate::link::shm::stop_signal().is_some() {
+        return stopped(app);
+    }
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -326,6 +336,19 @@ pub fn run_cli(args: &ViewArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// After SIGINT/SIGTERM/SIGHUP: drops `app` (its board, a firmware process, is shut
+/// down and its resources removed), says so, and gives the exit status 128 + signal.
+/// Call it only when [`crate::link::shm::stop_signal`] is set.
+fn stopped(app: ViewApp) -> ExitCode {
+    let sig = crate::link::shm::stop_signal().unwrap_or(libc::SIGINT);
+    drop(app);
+    eprintln!(
+        "host-sim view: stopped by {}; the board was shut down and its shared memory removed",
+        crate::link::shm::signal_name(sig)
+    );
+    ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
 }
 
 fn print_report(app: &ViewApp, r: &HeadlessReport, fps: u32) {
