@@ -22,6 +22,16 @@
 //! is a raw ping-pong of the same bytes (the COBS frame of a sensor frame, `cobs_bytes`)
 //! through `cat` over two pipes; `pipe_rtt_ratio` = pipe p50 / baseline p50 (goal ≤ 2,
 //! `pipe_meets_target`).
+//!
+//! `shm_one_run`: what a whole shm experiment of one short run costs
+//! ([`ONE_RUN_TICKS`] ticks of crill-mlp, `experiment merge --runs 1 --jobs 1`), against
+//! its parts measured on their own: `firmware_start_s` (spawning the firmware runner
+//! until it attached), `shm_run_s` (the run over it, handshake to `Shutdown`, and
+//! reaping the process) and `shm_one_run_s` (the experiment: world, worker pool, the
+//! run on a fresh transport, the report). Each is the median of [`ONE_RUN_REPS`]
+//! interleaved repetitions; `overhead_s` = `shm_one_run_s` − (`firmware_start_s` +
+//! `shm_run_s`); `meets_target` when that is at most [`ONE_RUN_SLACK_S`] (no start-up
+//! probe: no firmware is started but the run's own).
 
 use std::time::{Duration, Instant};
 
@@ -50,6 +60,13 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 300)]
     pub slow_ticks: u32,
 }
+
+/// Ticks of the run of `shm_one_run`.
+pub const ONE_RUN_TICKS: u32 = 300;
+/// Repetitions of each `shm_one_run` figure (the median is reported).
+pub const ONE_RUN_REPS: usize = 5;
+/// What `shm_one_run_s` may exceed its parts by (thread pool, world, report).
+pub const ONE_RUN_SLACK_S: f64 = 0.05;
 
 /// Batches of the in-process figure (the median is reported).
 const INPROC_BATCHES: usize = 5;
@@ -190,6 +207,7 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         );
     }
     let transports = transports(args, &spec, &opts)?;
+    let one_run = one_run_figures()?;
     let mut frame = [0u8; protocol::MAX_COBS_FRAME];
     let sensor = Message::Sensor(
         crate::world::Sim::new(&spec.world, spec.sim_seed)
@@ -221,6 +239,59 @@ pub fn run(args: &BenchArgs) -> Result<serde_json::Value, String> {
         "baseline_rtt_us": base_rtt,
         "meets_target": meets,
         "strategies": per,
+        "shm_one_run": one_run,
+    }))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// The `shm_one_run` figures (module docs).
+///
+/// # Errors
+/// A run failed (the message says which).
+pub fn one_run_figures() -> Result<serde_json::Value, String> {
+    let e = experiments::experiment("merge").ok_or("no merge experiment")?;
+    let (world, _) = experiments::resolve_world(&e, None, None).map_err(|e| e.to_string())?;
+    let v = e.variant("crill-mlp").ok_or("no crill-mlp")?;
+    let spec = experiments::run_spec(&world, v, 1, 0);
+    let opts = experiments::run_options(&e, ONE_RUN_TICKS, None);
+    let settings = experiments::Settings {
+        runs: 1,
+        tick_limit: Some(ONE_RUN_TICKS),
+        jobs: 1,
+        variants: Some(vec!["crill-mlp".into()]),
+        transport: link::TransportKind::Shm,
+        progress: false,
+        ..experiments::Settings::default()
+    };
+    let (mut start, mut run, mut whole) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..ONE_RUN_REPS {
+        let t = Instant::now();
+        let mut shm = ShmTransport::spawn(&ShmOptions::from_env())
+            .map_err(|e| format!("shm one run: {e}"))?;
+        start.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        link::run(&mut shm, &spec, &opts).map_err(|e| format!("shm one run: {e}"))?;
+        drop(shm);
+        run.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        experiments::run(&e, &settings).map_err(|e| format!("shm one-run experiment: {e}"))?;
+        whole.push(t.elapsed().as_secs_f64());
+    }
+    let (start, run, whole) = (median(start), median(run), median(whole));
+    let overhead = whole - (start + run);
+    Ok(serde_json::json!({
+        "ticks": ONE_RUN_TICKS,
+        "reps": ONE_RUN_REPS,
+        "firmware_start_s": start,
+        "shm_run_s": run,
+        "shm_one_run_s": whole,
+        "overhead_s": overhead,
+        "slack_s": ONE_RUN_SLACK_S,
+        "meets_target": overhead <= ONE_RUN_SLACK_S,
     }))
 }
 

@@ -308,12 +308,11 @@ fn nets(args: &ExperimentArgs, study2: bool) -> Result<Vec<NetSpec>, DelayedErro
 pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
     let s = settings(args)?;
     if args.transport.is_external() && !args.delayed.direct {
-        // Fail fast with the transport's own message if it is not available.
-        drop(
-            args.transport
-                .open()
-                .map_err(|e| DelayedError::Usage(e.to_string()))?,
-        );
+        // Fail fast with the transport's own message if it is not available (for shm
+        // without starting a firmware: the first test's handshake checks it).
+        args.transport
+            .preflight()
+            .map_err(|e| DelayedError::Usage(e.to_string()))?;
     }
     if let Some(shard) = args.shard {
         return run_shard_cli(args, &s, shard);

@@ -4,6 +4,7 @@
 
 pub mod delayed;
 pub mod experiment;
+pub mod runs;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -32,6 +33,19 @@ pub struct Cli {
     /// 1e-4 of bytes lost, 1 % of frames duplicated) or `ber=P,drop=P,dup=P,seed=N`.
     #[arg(long, global = true, value_name = "SPEC")]
     pub link_faults: Option<crate::link::LinkFaults>,
+    /// `experiment` / `view` with `--transport shm`: hold every run after its handshake,
+    /// before its first tick, until a watcher subscribes to its telemetry (`host-sim
+    /// watch NAME`, examples/watch.py); the run's name and how to attach are printed.
+    #[arg(long, global = true)]
+    pub wait_for_watcher: bool,
+    /// With `--wait-for-watcher`: give up after SECS and run without a watcher.
+    #[arg(
+        long,
+        global = true,
+        value_name = "SECS",
+        requires = "wait_for_watcher"
+    )]
+    pub watcher_timeout: Option<f64>,
 }
 
 /// Subcommands.
@@ -58,6 +72,12 @@ pub enum Command {
     /// Live terminal viewer: watch the robot learn, drive it by hand, record runs
     /// (`view [--world W] [--controller NAME] [--seed S] [--transport inproc|shm|pipe|pty|serial:PATH]`).
     View(Box<crate::view::ViewArgs>),
+    /// List the live runs over shared memory on this machine: name, pid, controller,
+    /// tick, and how to attach a watcher (`runs --json` for JSON).
+    Runs(runs::RunsArgs),
+    /// Watch a live run: subscribe to its telemetry and print tick, pose, motor bits
+    /// (`watch [RUN] [--samples N] [--json]`).
+    Watch(runs::WatchArgs),
 }
 
 /// Parse the command line and run it.
@@ -71,6 +91,10 @@ pub fn main() -> ExitCode {
     stream.baud = cli.baud;
     stream.faults = cli.link_faults;
     crate::link::stream::set_stream_defaults(stream);
+    if let Err(e) = watcher_wait(&cli) {
+        eprintln!("host-sim: {e}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Some(Command::Validate(args)) => crate::validate::run_cli(&args),
         Some(Command::Worlds) => crate::world::cli::run_worlds().map_err(Into::into),
@@ -86,6 +110,8 @@ pub fn main() -> ExitCode {
         Some(Command::MergeResults(args)) => experiment::run_merge_cli(&args).map_err(Into::into),
         Some(Command::Bench(args)) => crate::bench::run_cli(&args).map_err(Into::into),
         Some(Command::View(args)) => return crate::view::run_cli(&args),
+        Some(Command::Runs(args)) => runs::run_runs(&args).map_err(Into::into),
+        Some(Command::Watch(args)) => runs::run_watch(&args).map_err(Into::into),
         None => headline().map_err(Into::into),
     };
     match result {
@@ -95,6 +121,39 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Applies `--wait-for-watcher` / `--watcher-timeout`.
+///
+/// # Errors
+/// A bad timeout, or the flag on a command or transport that has no watchers.
+fn watcher_wait(cli: &Cli) -> Result<(), String> {
+    if !cli.wait_for_watcher {
+        return Ok(());
+    }
+    let transport = match &cli.command {
+        Some(Command::Experiment(a)) => &a.transport,
+        Some(Command::View(a)) => &a.transport,
+        _ => return Err("--wait-for-watcher applies to `experiment` and `view` only".into()),
+    };
+    if *transport != crate::link::TransportKind::Shm {
+        return Err(format!(
+            "--wait-for-watcher needs --transport shm (watchers subscribe to a run's iceoryx2              telemetry), not --transport {transport}"
+        ));
+    }
+    let timeout = match cli.watcher_timeout {
+        None => None,
+        Some(s) if s.is_finite() && s >= 0.0 && s <= 1e9 => {
+            Some(std::time::Duration::from_secs_f64(s))
+        }
+        Some(s) => {
+            return Err(format!(
+                "--watcher-timeout {s}: expected seconds from 0 to 1e9"
+            ));
+        }
+    };
+    crate::link::shm::set_default_watcher_wait(crate::link::shm::WatcherWait { timeout });
+    Ok(())
 }
 
 /// `host-sim experiment NAME [options]`.

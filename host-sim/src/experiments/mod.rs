@@ -344,8 +344,10 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         })
         .collect();
     let variants: Vec<&Variant> = variants.iter().collect();
-    // fail fast on an unavailable transport
-    drop(s.transport.open().map_err(ExperimentError::Transport)?);
+    // fail fast on an unavailable transport (for shm without starting a firmware)
+    s.transport
+        .preflight()
+        .map_err(ExperimentError::Transport)?;
     let opts = run_options(exp, tick_limit, s.checkpoint_every);
 
     // (variant position, run index) of every run of this shard, in global order

@@ -36,6 +36,7 @@ pub mod faults;
 pub mod inproc;
 pub mod shm;
 pub mod stream;
+pub mod watch;
 
 pub use inproc::InProc;
 pub use shm::{ShmOptions, ShmTransport};
@@ -152,6 +153,10 @@ pub trait Transport {
     fn link_stats(&self) -> Option<LinkStats> {
         None
     }
+
+    /// The world after a tick, for watchers of the run (the shm transport publishes it
+    /// on the run's telemetry service, see [`watch`]). The default ignores it.
+    fn publish_tick(&mut self, _sample: &protocol_shm::WatchSample) {}
 }
 
 impl<T: Transport + ?Sized> Transport for &mut T {
@@ -167,6 +172,9 @@ impl<T: Transport + ?Sized> Transport for &mut T {
     fn link_stats(&self) -> Option<LinkStats> {
         (**self).link_stats()
     }
+    fn publish_tick(&mut self, sample: &protocol_shm::WatchSample) {
+        (**self).publish_tick(sample);
+    }
 }
 
 impl<T: Transport + ?Sized> Transport for Box<T> {
@@ -181,6 +189,9 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     }
     fn link_stats(&self) -> Option<LinkStats> {
         (**self).link_stats()
+    }
+    fn publish_tick(&mut self, sample: &protocol_shm::WatchSample) {
+        (**self).publish_tick(sample);
     }
 }
 
@@ -230,6 +241,26 @@ impl TransportKind {
                 c.clone(),
                 &StreamOptions::from_env(),
             )?)),
+        }
+    }
+}
+
+impl TransportKind {
+    /// What a study checks before its first run, so that a missing board fails at once
+    /// with the transport's own message. For `shm` that is only that the firmware
+    /// runner exists (no process is started: the first run's own handshake then checks
+    /// that it speaks this protocol version and schema, with the same message a probe
+    /// would give); byte streams open their board once and close it again.
+    ///
+    /// # Errors
+    /// As [`TransportKind::open`].
+    pub fn preflight(&self) -> Result<(), LinkError> {
+        match self {
+            TransportKind::InProc => Ok(()),
+            TransportKind::Shm => {
+                shm::find_firmware(ShmOptions::from_env().firmware.as_deref()).map(drop)
+            }
+            TransportKind::Stream(_) => self.open().map(drop),
         }
     }
 }
@@ -762,6 +793,27 @@ fn traj_point(sim: &Sim) -> TrajPoint {
     }
 }
 
+/// What a watcher sees of tick `tick`, just stepped with `motor` bits under the
+/// critic's `signal`.
+pub fn watch_sample(
+    sim: &Sim,
+    tick: u32,
+    (motor, signal): (u8, i8),
+    bumped: bool,
+) -> protocol_shm::WatchSample {
+    let p = sim.pose();
+    protocol_shm::WatchSample {
+        tick,
+        x: p.x,
+        y: p.y,
+        heading_deg: p.heading_deg,
+        motor,
+        signal,
+        lights: u32::try_from(sim.lights_extinguished()).unwrap_or(u32::MAX),
+        bumped,
+    }
+}
+
 /// One tick's exchange: the motor command for `frame`.
 fn exchange_sensor<T: Transport + ?Sized>(
     t: &mut T,
@@ -954,6 +1006,12 @@ impl<'a, T: Transport + ?Sized> Driver<'a, T> {
         if out.extinguished.is_some() {
             rec.light_ticks.push(self.tick);
         }
+        self.transport.publish_tick(&watch_sample(
+            &self.sim,
+            self.tick,
+            (motor.motor, motor.telemetry.signal),
+            out.bumped,
+        ));
         out
     }
 

@@ -13,6 +13,11 @@
 //! At drop the process is given a moment to exit after the driver's `Shutdown`, then
 //! killed and reaped, and the run's resources are removed: nothing is left in
 //! `/dev/shm` or the run's root.
+//!
+//! Every transport also publishes its run's telemetry and registry for watchers
+//! ([`super::watch`]): `host-sim runs` finds it, and with
+//! [`ShmOptions::wait_for_watcher`] it holds after the handshake, before the first
+//! tick, until a watcher subscribes.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -22,6 +27,7 @@ use std::time::{Duration, Instant};
 use protocol::Message;
 use protocol_shm::{LinkConfig, Role, ShmError, ShmLink, WaitStrategy};
 
+use super::watch::Watch;
 use super::{LinkError, Transport};
 
 /// File name of the runner binary.
@@ -56,6 +62,24 @@ fn default_firmware() -> Option<PathBuf> {
     DEFAULT_FIRMWARE.get().cloned()
 }
 
+/// The watcher wait set by [`set_default_watcher_wait`].
+static DEFAULT_WATCHER_WAIT: std::sync::OnceLock<WatcherWait> = std::sync::OnceLock::new();
+
+/// Makes every [`ShmOptions::from_env`] of this process hold its run for a watcher
+/// (the CLI's `--wait-for-watcher`). Only the first call counts; returns whether this
+/// call set it.
+pub fn set_default_watcher_wait(wait: WatcherWait) -> bool {
+    DEFAULT_WATCHER_WAIT.set(wait).is_ok()
+}
+
+/// How a run waits for a watcher ([`ShmOptions::wait_for_watcher`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WatcherWait {
+    /// Give up after this long and run without a watcher (`None`: wait until one comes
+    /// or Ctrl-C).
+    pub timeout: Option<Duration>,
+}
+
 /// Whether [`request_stop`] was called.
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
@@ -87,6 +111,9 @@ pub struct ShmOptions {
     /// of the transport, restarts included), whatever `inherit_stderr` says. The
     /// runner's heap report line ends up there (see the `firmware` binary's docs).
     pub stderr_to: Option<PathBuf>,
+    /// Hold the run after its handshake, before its first tick, until a watcher
+    /// subscribes to its telemetry (`None`: never wait).
+    pub wait_for_watcher: Option<WatcherWait>,
 }
 
 impl Default for ShmOptions {
@@ -102,6 +129,7 @@ impl Default for ShmOptions {
             extra_args: Vec::new(),
             inherit_stderr: true,
             stderr_to: None,
+            wait_for_watcher: None,
         }
     }
 }
@@ -113,6 +141,7 @@ impl ShmOptions {
         let mut o = ShmOptions {
             firmware: default_firmware()
                 .or_else(|| std::env::var_os(FIRMWARE_ENV).map(PathBuf::from)),
+            wait_for_watcher: DEFAULT_WATCHER_WAIT.get().copied(),
             ..ShmOptions::default()
         };
         if let Some(w) = std::env::var(WAIT_ENV).ok().and_then(|s| s.parse().ok()) {
@@ -213,6 +242,10 @@ pub struct ShmTransport {
     rx: Vec<u8>,
     restarts: u32,
     exchanges: u64,
+    /// The run's telemetry and registry (`None` if they could not be created).
+    watch: Option<Watch>,
+    /// [`ShmOptions::wait_for_watcher`] not yet done (the first handshake holds).
+    hold: Option<WatcherWait>,
 }
 
 impl std::fmt::Debug for ShmTransport {
@@ -236,6 +269,18 @@ impl ShmTransport {
     /// [`LinkError::Unavailable`] (no runner binary), or the link / process failure.
     pub fn spawn(opts: &ShmOptions) -> Result<ShmTransport, LinkError> {
         let bin = find_firmware(opts.firmware.as_deref())?;
+        let watch = match Watch::open(&LinkConfig::unique(&opts.prefix)) {
+            Ok(w) => Some(w),
+            Err(e) if opts.wait_for_watcher.is_some() => {
+                return Err(LinkError::Unavailable {
+                    reason: format!("cannot publish the run's telemetry for a watcher: {e}"),
+                });
+            }
+            Err(e) => {
+                eprintln!("host-sim: warning: no telemetry for watchers on this run: {e}");
+                None
+            }
+        };
         let mut t = ShmTransport {
             board: None,
             cfg: LinkConfig::unique(&opts.prefix),
@@ -245,6 +290,8 @@ impl ShmTransport {
             rx: vec![0; protocol_shm::FRAME_CAPACITY],
             restarts: 0,
             exchanges: 0,
+            watch,
+            hold: opts.wait_for_watcher,
         };
         t.start()?;
         Ok(t)
@@ -258,6 +305,12 @@ impl ShmTransport {
     /// The link config of the current firmware process (run name, root).
     pub fn link_config(&self) -> &LinkConfig {
         &self.cfg
+    }
+
+    /// The run's name for watchers (its telemetry is `<name>/telemetry`; `host-sim
+    /// runs` lists it); `None` when the telemetry could not be created.
+    pub fn watch_name(&self) -> Option<&str> {
+        self.watch.as_ref().map(Watch::run)
     }
 
     /// Restarts made so far.
@@ -336,8 +389,23 @@ impl ShmTransport {
                 detail: format!("the firmware did not attach: {e}"),
             });
         }
+        if let Some(w) = self.watch.as_mut() {
+            w.set_link(&self.cfg, Some(board.child.id()));
+        }
         self.board = Some(board);
         Ok(())
+    }
+
+    /// After a handshake: tells the registry, and holds for a watcher the first time
+    /// when asked to.
+    fn after_hello(&mut self, hello: &protocol::Hello) {
+        let Some(w) = self.watch.as_mut() else {
+            return;
+        };
+        w.set_hello(hello);
+        if let Some(wait) = self.hold.take() {
+            w.hold(wait.timeout, stop_requested);
+        }
     }
 
     /// Where the runner's stderr goes (see [`ShmOptions::stderr_to`]).
@@ -439,7 +507,17 @@ impl Transport for ShmTransport {
             .map_err(|e| LinkError::Encode(e.to_string()))?;
         let len = self.roundtrip(n)?;
         let bytes = self.rx.get(..len).unwrap_or(&self.rx);
-        protocol::decode(bytes).map_err(|e| LinkError::Decode(e.to_string()))
+        let reply = protocol::decode(bytes).map_err(|e| LinkError::Decode(e.to_string()))?;
+        if let (Message::Hello(h), Message::HelloAck(_)) = (request, &reply) {
+            self.after_hello(h);
+        }
+        Ok(reply)
+    }
+
+    fn publish_tick(&mut self, sample: &protocol_shm::WatchSample) {
+        if let Some(w) = self.watch.as_mut() {
+            w.publish(sample);
+        }
     }
 
     fn name(&self) -> &str {

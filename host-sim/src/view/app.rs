@@ -1045,6 +1045,13 @@ impl ViewApp {
         self.readings = readings;
         self.last_driver = Mode::Controller;
         let out = self.sim.step(motor);
+        if let Some(b) = self.board.as_mut() {
+            let tick = u32::try_from(self.sim.tick()).unwrap_or(u32::MAX);
+            let bits = (motor, self.telemetry.signal);
+            b.publish_tick(&crate::link::watch_sample(
+                &self.sim, tick, bits, out.bumped,
+            ));
+        }
         self.after_step(out, motor);
     }
 

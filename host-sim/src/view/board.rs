@@ -145,6 +145,11 @@ impl Board {
         Ok(m)
     }
 
+    /// The world after a tick, for the run's watchers ([`Transport::publish_tick`]).
+    pub fn publish_tick(&mut self, sample: &protocol_shm::WatchSample) {
+        self.wire.transport().publish_tick(sample);
+    }
+
     /// Ticks the controller has stepped since the last (re)start.
     pub fn ticks(&self) -> u32 {
         self.tick

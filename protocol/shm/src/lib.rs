@@ -7,6 +7,7 @@ mod error;
 mod link;
 pub mod service;
 mod stats;
+mod watch;
 
 pub use config::{
     DEFAULT_ROOT_DIR, DEFAULT_SPIN, DEFAULT_TIMEOUT, LinkConfig, MAX_RUN_LEN, Role, WaitStrategy,
@@ -22,6 +23,11 @@ pub use link::{
 };
 pub use service::ServiceKind;
 pub use stats::RttStats;
+pub use watch::{
+    MAX_WATCHERS, TELEMETRY_NODE, TELEMETRY_SUFFIX, TelemetryPublisher, TelemetrySubscriber,
+    WATCH_BUFFER, WATCH_FORMAT, WATCH_SAMPLE_MAX, WATCHER_NODE, WatchSample,
+    telemetry_service_name,
+};
 
 /// Largest frame (bytes) the link carries. Every encoded `protocol::Message` fits:
 /// [`protocol::MAX_FRAME`] is checked against it at compile time.
