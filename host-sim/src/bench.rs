@@ -27,11 +27,13 @@
 //! ([`ONE_RUN_TICKS`] ticks of crill-mlp, `experiment merge --runs 1 --jobs 1`), against
 //! its parts measured on their own: `firmware_start_s` (spawning the firmware runner
 //! until it attached), `shm_run_s` (the run over it, handshake to `Shutdown`, and
-//! reaping the process) and `shm_one_run_s` (the experiment: world, worker pool, the
-//! run on a fresh transport, the report). Each is the median of [`ONE_RUN_REPS`]
-//! interleaved repetitions; `overhead_s` = `shm_one_run_s` − (`firmware_start_s` +
-//! `shm_run_s`); `meets_target` when that is at most [`ONE_RUN_SLACK_S`] (no start-up
-//! probe: no firmware is started but the run's own).
+//! reaping the process), `inproc_one_run_s` (the same experiment in-process: what an
+//! experiment costs besides its runs — world, its optimum, worker pool, report — plus a
+//! 300-tick run that takes milliseconds) and `shm_one_run_s` (the experiment over shm).
+//! Each is the median of [`ONE_RUN_REPS`] interleaved repetitions; `overhead_s` =
+//! `shm_one_run_s` − (`inproc_one_run_s` + `firmware_start_s` + `shm_run_s`);
+//! `meets_target` when that is at most [`ONE_RUN_SLACK_S`] (no start-up probe: no
+//! firmware is started but the run's own).
 
 use std::time::{Duration, Instant};
 
@@ -65,7 +67,7 @@ pub struct BenchArgs {
 pub const ONE_RUN_TICKS: u32 = 300;
 /// Repetitions of each `shm_one_run` figure (the median is reported).
 pub const ONE_RUN_REPS: usize = 5;
-/// What `shm_one_run_s` may exceed its parts by (thread pool, world, report).
+/// What `shm_one_run_s` may exceed its parts by (noise of a shared machine).
 pub const ONE_RUN_SLACK_S: f64 = 0.05;
 
 /// Batches of the in-process figure (the median is reported).
@@ -267,8 +269,16 @@ pub fn one_run_figures() -> Result<serde_json::Value, String> {
         progress: false,
         ..experiments::Settings::default()
     };
+    let inproc = experiments::Settings {
+        transport: link::TransportKind::InProc,
+        ..settings.clone()
+    };
     let (mut start, mut run, mut whole) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fixed = Vec::new();
     for _ in 0..ONE_RUN_REPS {
+        let t = Instant::now();
+        experiments::run(&e, &inproc).map_err(|e| format!("inproc one-run experiment: {e}"))?;
+        fixed.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         let mut shm = ShmTransport::spawn(&ShmOptions::from_env())
             .map_err(|e| format!("shm one run: {e}"))?;
@@ -281,13 +291,14 @@ pub fn one_run_figures() -> Result<serde_json::Value, String> {
         experiments::run(&e, &settings).map_err(|e| format!("shm one-run experiment: {e}"))?;
         whole.push(t.elapsed().as_secs_f64());
     }
-    let (start, run, whole) = (median(start), median(run), median(whole));
-    let overhead = whole - (start + run);
+    let (start, run, whole, fixed) = (median(start), median(run), median(whole), median(fixed));
+    let overhead = whole - (fixed + start + run);
     Ok(serde_json::json!({
         "ticks": ONE_RUN_TICKS,
         "reps": ONE_RUN_REPS,
         "firmware_start_s": start,
         "shm_run_s": run,
+        "inproc_one_run_s": fixed,
         "shm_one_run_s": whole,
         "overhead_s": overhead,
         "slack_s": ONE_RUN_SLACK_S,

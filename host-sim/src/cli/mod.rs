@@ -138,7 +138,8 @@ fn watcher_wait(cli: &Cli) -> Result<(), String> {
     };
     if *transport != crate::link::TransportKind::Shm {
         return Err(format!(
-            "--wait-for-watcher needs --transport shm (watchers subscribe to a run's iceoryx2              telemetry), not --transport {transport}"
+            "--wait-for-watcher needs --transport shm (watchers subscribe to a run's iceoryx2 \
+             telemetry), not --transport {transport}"
         ));
     }
     let timeout = match cli.watcher_timeout {

@@ -17,6 +17,7 @@ use std::time::Instant;
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
 use iceoryx2::service::port_factory::publish_subscribe;
@@ -33,9 +34,9 @@ pub const WATCH_FORMAT: u8 = 1;
 /// Longest encoded [`WatchSample`] (bytes).
 pub const WATCH_SAMPLE_MAX: usize = 1 + 5 + 3 * 8 + 1 + 1 + 5 + 1;
 /// Samples a watcher's subscriber may buffer (older ones are overwritten).
-pub const WATCH_BUFFER: usize = 16;
+pub const WATCH_BUFFER: usize = 128;
 /// Watchers (subscribers) the telemetry service admits at once.
-pub const MAX_WATCHERS: usize = 16;
+pub const MAX_WATCHERS: usize = 8;
 /// iceoryx2 node name of the telemetry's publisher.
 pub const TELEMETRY_NODE: &str = "host";
 /// iceoryx2 node name [`TelemetrySubscriber`] uses.
@@ -334,7 +335,9 @@ impl TelemetryPublisher {
     pub fn wait_for_watcher(&self, timeout: Option<Duration>, stop: impl Fn() -> bool) -> bool {
         let start = Instant::now();
         loop {
-            if self.watchers() > 0 {
+            // Connected: listed in the service, and reachable from this publisher (so the
+            // first tick after the wait reaches it).
+            if self.watchers() > 0 && self.publisher.update_connections().is_ok() {
                 return true;
             }
             if stop() || timeout.is_some_and(|t| start.elapsed() >= t) {
