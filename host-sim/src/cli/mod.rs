@@ -144,7 +144,7 @@ fn watcher_wait(cli: &Cli) -> Result<(), String> {
     }
     let timeout = match cli.watcher_timeout {
         None => None,
-        Some(s) if s.is_finite() && s >= 0.0 && s <= 1e9 => {
+        Some(s) if (0.0..=1e9).contains(&s) => {
             Some(std::time::Duration::from_secs_f64(s))
         }
         Some(s) => {
