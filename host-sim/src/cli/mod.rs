@@ -144,9 +144,7 @@ fn watcher_wait(cli: &Cli) -> Result<(), String> {
     }
     let timeout = match cli.watcher_timeout {
         None => None,
-        Some(s) if (0.0..=1e9).contains(&s) => {
-            Some(std::time::Duration::from_secs_f64(s))
-        }
+        Some(s) if (0.0..=1e9).contains(&s) => Some(std::time::Duration::from_secs_f64(s)),
         Some(s) => {
             return Err(format!(
                 "--watcher-timeout {s}: expected seconds from 0 to 1e9"
