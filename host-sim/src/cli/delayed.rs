@@ -318,12 +318,11 @@ pub fn run_experiment(args: &ExperimentArgs) -> Result<(), DelayedError> {
     crate::outputs::check(args.json.as_deref(), args.out.as_deref())
         .map_err(DelayedError::Usage)?;
     if args.transport.is_external() && !args.delayed.direct {
-        // Fail fast with the transport's own message if it is not available.
-        drop(
-            args.transport
-                .open()
-                .map_err(|e| DelayedError::Usage(e.to_string()))?,
-        );
+        // Fail fast with the transport's own message if it is not available (for shm
+        // without starting a firmware: the first test's handshake checks it).
+        args.transport
+            .preflight()
+            .map_err(|e| DelayedError::Usage(e.to_string()))?;
     }
     if let Some(shard) = args.shard {
         return run_shard_cli(args, &s, shard);

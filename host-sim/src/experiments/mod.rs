@@ -391,8 +391,10 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
             .map_err(|e| ExperimentError::Usage(format!("variant {}: {e}", v.name)))?;
     }
     check_report_size(s.runs, variants.len(), tick_limit, exp.curve_bucket)?;
-    // fail fast on an unavailable transport
-    drop(s.transport.open().map_err(ExperimentError::Transport)?);
+    // fail fast on an unavailable transport (for shm without starting a firmware)
+    s.transport
+        .preflight()
+        .map_err(ExperimentError::Transport)?;
     let mut opts = run_options(exp, tick_limit, s.checkpoint_every);
     opts.goal = laps::goal(exp, s.laps);
     let optima = (s.laps > 1).then(|| laps::LapOptima::new(&world));

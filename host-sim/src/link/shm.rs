@@ -30,6 +30,11 @@
 //! At drop the process is given a moment to exit after the driver's `Shutdown`, then
 //! killed and reaped, and the run's resources are removed: nothing is left in
 //! `/dev/shm` or the run's root.
+//!
+//! Every transport also publishes its run's telemetry and registry for watchers
+//! ([`super::watch`]): `host-sim runs` finds it, and with
+//! [`ShmOptions::wait_for_watcher`] it holds after the handshake, before the first
+//! tick, until a watcher subscribes.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -39,6 +44,7 @@ use std::time::{Duration, Instant};
 use protocol::Message;
 use protocol_shm::{LinkConfig, Role, ShmError, ShmLink, WaitStrategy};
 
+use super::watch::Watch;
 use super::{LinkError, LinkStats, Transport};
 
 /// File name of the runner binary.
@@ -153,6 +159,24 @@ fn default_firmware() -> Option<PathBuf> {
     DEFAULT_FIRMWARE.get().cloned()
 }
 
+/// The watcher wait set by [`set_default_watcher_wait`].
+static DEFAULT_WATCHER_WAIT: std::sync::OnceLock<WatcherWait> = std::sync::OnceLock::new();
+
+/// Makes every [`ShmOptions::from_env`] of this process hold its run for a watcher
+/// (the CLI's `--wait-for-watcher`). Only the first call counts; returns whether this
+/// call set it.
+pub fn set_default_watcher_wait(wait: WatcherWait) -> bool {
+    DEFAULT_WATCHER_WAIT.set(wait).is_ok()
+}
+
+/// How a run waits for a watcher ([`ShmOptions::wait_for_watcher`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WatcherWait {
+    /// Give up after this long and run without a watcher (`None`: wait until one comes
+    /// or Ctrl-C).
+    pub timeout: Option<Duration>,
+}
+
 /// Whether [`request_stop`] was called.
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
@@ -184,6 +208,9 @@ pub struct ShmOptions {
     /// of the transport, restarts included), whatever `inherit_stderr` says. The
     /// runner's heap report line ends up there (see the `firmware` binary's docs).
     pub stderr_to: Option<PathBuf>,
+    /// Hold the run after its handshake, before its first tick, until a watcher
+    /// subscribes to its telemetry (`None`: never wait).
+    pub wait_for_watcher: Option<WatcherWait>,
 }
 
 impl Default for ShmOptions {
@@ -199,6 +226,7 @@ impl Default for ShmOptions {
             extra_args: Vec::new(),
             inherit_stderr: true,
             stderr_to: None,
+            wait_for_watcher: None,
         }
     }
 }
@@ -211,6 +239,7 @@ impl ShmOptions {
         let mut o = ShmOptions {
             firmware: default_firmware()
                 .or_else(|| std::env::var_os(FIRMWARE_ENV).map(PathBuf::from)),
+            wait_for_watcher: DEFAULT_WATCHER_WAIT.get().copied(),
             ..ShmOptions::default()
         };
         if let Some(w) = std::env::var(WAIT_ENV).ok().and_then(|s| s.parse().ok()) {
@@ -324,6 +353,10 @@ pub struct ShmTransport {
     stray: u64,
     /// Foreign frames counted by the links of earlier boards of this transport.
     foreign_before: protocol_shm::ForeignFrames,
+    /// The run's telemetry and registry (`None` if they could not be created).
+    watch: Option<Watch>,
+    /// [`ShmOptions::wait_for_watcher`] not yet done (the first handshake holds).
+    hold: Option<WatcherWait>,
 }
 
 impl std::fmt::Debug for ShmTransport {
@@ -351,6 +384,18 @@ impl ShmTransport {
     pub fn spawn(opts: &ShmOptions) -> Result<ShmTransport, LinkError> {
         let bin = find_firmware(opts.firmware.as_deref())?;
         sweep_once();
+        let watch = match Watch::open(&LinkConfig::unique(&opts.prefix)) {
+            Ok(w) => Some(w),
+            Err(e) if opts.wait_for_watcher.is_some() => {
+                return Err(LinkError::Unavailable {
+                    reason: format!("cannot publish the run's telemetry for a watcher: {e}"),
+                });
+            }
+            Err(e) => {
+                eprintln!("host-sim: warning: no telemetry for watchers on this run: {e}");
+                None
+            }
+        };
         let mut t = ShmTransport {
             board: None,
             cfg: LinkConfig::unique(&opts.prefix),
@@ -363,6 +408,8 @@ impl ShmTransport {
             lost: None,
             stray: 0,
             foreign_before: protocol_shm::ForeignFrames::default(),
+            watch,
+            hold: opts.wait_for_watcher,
         };
         match t.start() {
             Ok(()) => {}
@@ -394,6 +441,12 @@ impl ShmTransport {
     /// The link config of the current firmware process (run name, root).
     pub fn link_config(&self) -> &LinkConfig {
         &self.cfg
+    }
+
+    /// The run's name for watchers (its telemetry is `<name>/telemetry`; `host-sim
+    /// runs` lists it); `None` when the telemetry could not be created.
+    pub fn watch_name(&self) -> Option<&str> {
+        self.watch.as_ref().map(Watch::run)
     }
 
     /// Restarts made so far.
@@ -477,8 +530,23 @@ impl ShmTransport {
                 detail: format!("the firmware did not attach (phase: attach): {e}"),
             });
         }
+        if let Some(w) = self.watch.as_mut() {
+            w.set_link(&self.cfg, Some(board.child.id()));
+        }
         self.board = Some(board);
         Ok(())
+    }
+
+    /// After a handshake: tells the registry, and holds for a watcher the first time
+    /// when asked to.
+    fn after_hello(&mut self, hello: &protocol::Hello) {
+        let Some(w) = self.watch.as_mut() else {
+            return;
+        };
+        w.set_hello(hello);
+        if let Some(wait) = self.hold.take() {
+            w.hold(wait.timeout, stop_requested);
+        }
     }
 
     /// Where the runner's stderr goes (see [`ShmOptions::stderr_to`]).
@@ -625,7 +693,12 @@ impl Transport for ShmTransport {
             let len = self.await_reply(start)?;
             let bytes = self.rx.get(..len).unwrap_or(&self.rx);
             match protocol::decode(bytes) {
-                Ok(m) if is_reply(&m) => return Ok(m),
+                Ok(m) if is_reply(&m) => {
+                    if let (Message::Hello(h), Message::HelloAck(_)) = (request, &m) {
+                        self.after_hello(h);
+                    }
+                    return Ok(m);
+                }
                 _ => self.stray += 1,
             }
         }
@@ -639,6 +712,12 @@ impl Transport for ShmTransport {
             stray_frames: self.stray,
             ..LinkStats::default()
         })
+    }
+
+    fn publish_tick(&mut self, sample: &protocol_shm::WatchSample) {
+        if let Some(w) = self.watch.as_mut() {
+            w.publish(sample);
+        }
     }
 
     fn name(&self) -> &str {
