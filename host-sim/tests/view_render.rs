@@ -347,3 +347,40 @@ fn panel_titles_leave_out_what_does_not_fit() {
     let t = panel_title(&["a-very-long-world-name-from-a-file", "tick 3"], 20);
     assert!(t.chars().count() <= 17 && t.ends_with("... "), "{t:?}");
 }
+
+#[test]
+fn the_sensor_panel_shows_the_world_sensor_models_and_the_true_readings() {
+    let dir = std::env::temp_dir().join(format!("view-models-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("noisy.world");
+    let mut text = host_sim::world::builtin::text("crill-lights")
+        .unwrap_or("")
+        .to_string();
+    text.push_str("noise light 0.02\nadc light 10\ngain light 0.1\ndead range 1\n");
+    std::fs::write(&path, text).expect("write world");
+    let a = app(Some("crill-mlp"), Some(&path.display().to_string()));
+    let (w, h) = (140, 44);
+    let buf = render_to_buffer(&a, w, h).unwrap();
+    let panels = Panels::with_sensor_lines(Rect::new(0, 0, w, h), 3);
+    let shown = text_of(&buf, panels.sensors);
+    for want in [
+        "light: σ 0.02, 10 bit, gain ±10%",
+        "range 1 dead",
+        "true",
+        "critic",
+    ] {
+        assert!(
+            shown.contains(want),
+            "`{want}` not in the sensor panel:\n{shown}"
+        );
+    }
+    // a world without models keeps the panel as it was
+    let plain = app(Some("crill-mlp"), None);
+    let buf = render_to_buffer(&plain, w, h).unwrap();
+    let shown = text_of(&buf, Panels::new(Rect::new(0, 0, w, h)).sensors);
+    assert!(
+        !shown.contains("model") && !shown.contains("true"),
+        "{shown}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -306,7 +306,8 @@ fn unknown_keyword_lists_every_directive_in_documented_order() {
         errs[0].to_string(),
         "line 5: keyword: unknown keyword `teleport` (expected one of: name, description, \
          size, wall, polygon, box, light, robot, radius, start, sensor, range_max, light_k, \
-         light_clamp, light_radius, contact, noise, diagonal, task, go_signal, max_ticks)"
+         light_clamp, light_radius, contact, noise, adc, gain, offset, drift, ambient, stuck, \
+         dead, bump_false, bump_miss, diagonal, task, go_signal, max_ticks)"
     );
 }
 
@@ -401,8 +402,8 @@ proptest! {
     /// Random lines built from the format's own vocabulary never make the parser panic.
     #[test]
     fn parsing_never_panics_on_keyword_soup(lines in proptest::collection::vec(
-        (prop::sample::select(vec!["size", "wall", "polygon", "box", "light", "robot", "radius", "start", "sensor", "range_max", "light_k", "light_clamp", "light_radius", "contact", "noise", "diagonal", "task", "go_signal", "max_ticks", "name", "description", "#", "x"]),
-         proptest::collection::vec(prop::sample::select(vec!["0", "1", "-1", "5", "50", "99.5", "1e300", "nan", "inf", "-0", "b", "br", "brl", "q", "absolute", "relative", "track", "range", "light", "bump", "off", "on", "open", "sequence", "unit", "pixel", "photo", "nophoto", "#", "18446744073709551616"]), 0..9)),
+        (prop::sample::select(vec!["size", "wall", "polygon", "box", "light", "robot", "radius", "start", "sensor", "range_max", "light_k", "light_clamp", "light_radius", "contact", "noise", "adc", "gain", "offset", "drift", "ambient", "stuck", "dead", "bump_false", "bump_miss", "diagonal", "task", "go_signal", "max_ticks", "name", "description", "#", "x"]),
+         proptest::collection::vec(prop::sample::select(vec!["0", "1", "-1", "5", "50", "99.5", "1e300", "nan", "inf", "-0", "b", "br", "brl", "q", "absolute", "relative", "track", "range", "light", "bump", "off", "on", "open", "sequence", "unit", "pixel", "photo", "nophoto", "from", "0.5", "16", "17", "#", "18446744073709551616"]), 0..9)),
         0..25)) {
         let mut text = String::new();
         for (kw, args) in &lines {

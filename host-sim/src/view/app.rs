@@ -374,6 +374,9 @@ pub struct ViewApp {
     pub(crate) speed: usize,
     acc: f64,
     pub(crate) readings: Readings,
+    /// What a perfect board would have read on the tick of `readings` (the world's
+    /// sensor models off), for the sensor panel.
+    pub(crate) truth: Readings,
     pub(crate) last_motor: Option<u8>,
     pub(crate) last_driver: Mode,
     pub(crate) telemetry: Telemetry,
@@ -488,6 +491,7 @@ impl ViewApp {
             mode,
             acc: 0.0,
             readings: Readings::default(),
+            truth: Readings::default(),
             last_motor: None,
             last_driver: mode,
             telemetry: Telemetry::default(),
@@ -510,6 +514,7 @@ impl ViewApp {
             frames: 0,
             ticks_run: 0,
         };
+        app.truth = app.sim.true_readings();
         app.readings = app.sim.clone().sense();
         app.refresh_weights();
         app.message = if app.board.is_some() {
@@ -799,6 +804,7 @@ impl ViewApp {
         {
             self.error = Some(e.to_string());
         }
+        self.truth = self.sim.true_readings();
         self.readings = self.sim.clone().sense();
         self.last_motor = None;
         self.telemetry = Telemetry::default();
@@ -1027,6 +1033,7 @@ impl ViewApp {
         let Some(board) = self.board.as_mut() else {
             return;
         };
+        self.truth = self.sim.true_readings();
         let readings = self.sim.sense();
         let reply = match board.step(readings.clone().into_frame(0)) {
             Ok(m) => m,
@@ -1053,6 +1060,7 @@ impl ViewApp {
             self.message = "the run is complete: 0 starts it again, n a new one".into();
             return;
         }
+        self.truth = self.sim.true_readings();
         let readings = self.sim.sense();
         let frame = readings.clone().into_frame(0);
         let (reinf, signal) = match Inputs::from_frame(&frame, self.shape) {

@@ -110,6 +110,12 @@ pub struct Panels {
 impl Panels {
     /// The layout.
     pub fn new(area: Rect) -> Panels {
+        Panels::with_sensor_lines(area, 0)
+    }
+
+    /// The layout with `extra` more lines in the sensor panel (the sensor models'
+    /// lines of a world that has any).
+    pub fn with_sensor_lines(area: Rect, extra: u16) -> Panels {
         let [main, status, help] = Layout::vertical([
             Constraint::Min(0),
             Constraint::Length(1),
@@ -122,7 +128,7 @@ impl Panels {
         let [world, chart] =
             Layout::vertical([Constraint::Min(10), Constraint::Length(9)]).areas(left);
         let [sensors, weights] =
-            Layout::vertical([Constraint::Length(12), Constraint::Min(6)]).areas(right);
+            Layout::vertical([Constraint::Length(12 + extra), Constraint::Min(6)]).areas(right);
         Panels {
             world,
             chart,
@@ -142,7 +148,9 @@ impl ViewApp {
             draw_too_small(frame, area);
             return;
         }
-        let p = Panels::new(area);
+        let extra = u16::try_from(self.model_lines().len()).unwrap_or(u16::MAX);
+        let room = area.height.saturating_sub(MIN_HEIGHT);
+        let p = Panels::with_sensor_lines(area, extra.min(room));
         self.draw_world(frame, p.world);
         self.draw_chart(frame, p.chart);
         self.draw_sensors(frame, p.sensors);
@@ -378,6 +386,7 @@ impl ViewApp {
         if !r.extra.is_empty() {
             value_lines(&mut lines, "extra", &r.extra, inner_w, Color::Magenta);
         }
+        lines.extend(self.model_lines());
         let kind = self.world.robot.kind;
         let motor = match self.last_motor {
             Some(m) => format!(
@@ -465,6 +474,40 @@ impl ViewApp {
             Paragraph::new(lines).block(Block::bordered().title(title)),
             area,
         );
+    }
+
+    /// The sensor panel's lines for the world's sensor models (none without models):
+    /// one per bank with a model (and per faulty sensor), then what a perfect board
+    /// would read (`true`) beside the measured readings above it.
+    fn model_lines(&self) -> Vec<Line<'static>> {
+        let m = self.world.sensor_models();
+        if !m.is_active() {
+            return Vec::new();
+        }
+        let dim = Style::default().fg(Color::DarkGray);
+        let mut lines: Vec<Line<'static>> = m
+            .describe()
+            .into_iter()
+            .map(|d| {
+                Line::from(vec![
+                    Span::styled(format!("{:<7}", "model"), dim),
+                    Span::styled(d, Style::default().fg(Color::Yellow)),
+                ])
+            })
+            .collect();
+        let t = &self.truth;
+        let mut truth = vec![Span::styled(format!("{:<7}", "true"), dim)];
+        for (name, vals) in [("R", &t.range[..]), ("L", &t.light[..])] {
+            if vals.is_empty() {
+                continue;
+            }
+            truth.push(Span::styled(format!("{name} "), dim));
+            for v in vals {
+                truth.push(Span::styled(format!("{v:4.2} "), dim));
+            }
+        }
+        lines.push(Line::from(truth));
+        lines
     }
 
     fn draw_weights(&self, frame: &mut Frame<'_>, area: Rect) {

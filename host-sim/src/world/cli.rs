@@ -70,6 +70,10 @@ pub fn check_report(file: &str, optimum: bool) -> (Vec<String>, bool) {
         }
         Ok(world) => {
             let mut lines = vec![summary(&world)];
+            let models = world.sensor_models().describe();
+            if !models.is_empty() {
+                lines.push(format!("sensor models: {}", models.join("; ")));
+            }
             let mut ok = true;
             if optimum && world.task == super::Task::Sequence {
                 match world.optimum() {

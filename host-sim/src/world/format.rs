@@ -6,6 +6,7 @@
 
 use super::geometry::{Seg, V2, polygon_area, polygon_self_intersection};
 use super::lights::touches;
+use super::models::{Fault, FaultMode, SensorModels};
 use super::robot::{Diagonal, RobotKind};
 use super::sensors::{SensorKind, SensorSpec};
 use super::{
@@ -273,6 +274,7 @@ struct Draft {
     task: Option<(Task, usize)>,
     go_signal: Option<GoSignal>,
     max_ticks: Option<u64>,
+    models: SensorModels,
 }
 
 /// One statement: a line's keyword and arguments (comment stripped).
@@ -309,6 +311,15 @@ const DIRECTIVES: &[(&str, Directive)] = &[
     ("light_radius", light_radius),
     ("contact", contact),
     ("noise", noise),
+    ("adc", adc),
+    ("gain", gain),
+    ("offset", offset),
+    ("drift", drift),
+    ("ambient", ambient),
+    ("stuck", stuck),
+    ("dead", dead),
+    ("bump_false", bump_false),
+    ("bump_miss", bump_miss),
     ("diagonal", diagonal),
     ("task", task),
     ("go_signal", go_signal),
@@ -679,28 +690,214 @@ fn contact(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
     }
 }
 
-fn noise(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
-    let (line, args) = (st.line, st.args);
-    if !p.arity(line, st.kw, args, 2, 2, "noise range|light SIGMA") {
-        return;
+/// The single-use key of a per-bank model line (`noise light`, `adc range`, …).
+fn bank_key(kw: &str, kind: SensorKind) -> &'static str {
+    let light = kind == SensorKind::Light;
+    match kw {
+        "noise" if light => "noise light",
+        "noise" => "noise range",
+        "adc" if light => "adc light",
+        "adc" => "adc range",
+        "gain" if light => "gain light",
+        "gain" => "gain range",
+        "offset" if light => "offset light",
+        "offset" => "offset range",
+        "drift" if light => "drift light",
+        _ => "drift range",
     }
-    let which = match args[0] {
-        "range" => "noise range",
-        "light" => "noise light",
-        other => {
-            let msg = format!("noise applies to `range` or `light`, not `{other}`");
+}
+
+/// `KW range|light ARGS…` (a per-bank model, once per bank): the bank and its
+/// numeric arguments (each checked by [`model_problem`] under its field name).
+fn bank_line(
+    p: &mut Parser,
+    st: &Statement<'_>,
+    usage: &str,
+    fields: &[&str],
+) -> Option<(SensorKind, Vec<f64>)> {
+    let (line, args) = (st.line, st.args);
+    let n = fields.len() + 1;
+    if !p.arity(line, st.kw, args, n, n, usage) {
+        return None;
+    }
+    let kind = match SensorKind::from_keyword(args[0]) {
+        Some(k @ (SensorKind::Range | SensorKind::Light)) => k,
+        _ => {
+            let msg = format!("{} applies to `range` or `light`, not `{}`", st.kw, args[0]);
             p.err(line, "kind", msg);
-            return;
+            return None;
         }
     };
-    if p.once(line, which)
-        && let Some(v) = p.non_negative(line, "sigma", args[1])
-    {
-        if which == "noise range" {
-            d.constants.noise_range = v;
-        } else {
-            d.constants.noise_light = v;
+    if !p.once(line, bank_key(st.kw, kind)) {
+        return None;
+    }
+    let mut vals = Vec::new();
+    for (field, tok) in fields.iter().zip(&args[1..]) {
+        let v = p.num(line, field, tok)?;
+        if let Some(msg) = model_problem(field, v) {
+            p.err(line, *field, msg);
+            return None;
         }
+        vals.push(v);
+    }
+    Some((kind, vals))
+}
+
+/// What is wrong with a sensor-model value (`None`: it is in range). One table for the
+/// parser and for [`validate`] (models built in code).
+pub fn model_problem(field: &str, v: f64) -> Option<String> {
+    let (ok, range) = match field {
+        "sigma" => (v >= 0.0, "≥ 0"),
+        "bits" => (
+            (1.0..=16.0).contains(&v) && v.fract() == 0.0,
+            "a whole number in 1..=16",
+        ),
+        "gain" => ((0.0..1.0).contains(&v), "in [0, 1)"),
+        "period" => (v >= 1.0, "≥ 1 tick"),
+        // offset, amplitude, ambient, value, probability
+        _ => ((0.0..=1.0).contains(&v), "in [0, 1]"),
+    };
+    (!(v.is_finite() && ok)).then(|| format!("must be {range}, got {v}"))
+}
+
+fn noise(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some((kind, v)) = bank_line(p, st, "noise range|light SIGMA", &["sigma"])
+        && let Some(m) = d.models.bank_mut(kind)
+    {
+        m.sigma = v[0];
+    }
+}
+
+fn adc(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some((kind, v)) = bank_line(p, st, "adc range|light BITS", &["bits"])
+        && let Some(m) = d.models.bank_mut(kind)
+    {
+        m.bits = Some(v[0] as u8);
+    }
+}
+
+fn gain(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some((kind, v)) = bank_line(p, st, "gain range|light FRACTION", &["gain"])
+        && let Some(m) = d.models.bank_mut(kind)
+    {
+        m.gain = v[0];
+    }
+}
+
+fn offset(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some((kind, v)) = bank_line(p, st, "offset range|light MAX", &["offset"])
+        && let Some(m) = d.models.bank_mut(kind)
+    {
+        m.offset = v[0];
+    }
+}
+
+fn drift(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let usage = "drift range|light AMPLITUDE PERIOD_TICKS";
+    if let Some((kind, v)) = bank_line(p, st, usage, &["amplitude", "period"])
+        && let Some(m) = d.models.bank_mut(kind)
+    {
+        m.drift = v[0];
+        m.drift_period = v[1];
+    }
+}
+
+/// A singleton `KW VALUE` model line with its value in `[0, 1]`.
+fn unit_constant(p: &mut Parser, st: &Statement<'_>, usage: &str, field: &str) -> Option<f64> {
+    if !p.single_arg(st, usage) {
+        return None;
+    }
+    let v = p.num(st.line, field, st.args[0])?;
+    match model_problem(field, v) {
+        Some(msg) => {
+            p.err(st.line, field, msg);
+            None
+        }
+        None => Some(v),
+    }
+}
+
+fn ambient(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = unit_constant(p, st, "ambient LEVEL", "ambient") {
+        d.models.ambient = v;
+    }
+}
+
+fn bump_false(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = unit_constant(p, st, "bump_false PROBABILITY", "probability") {
+        d.models.bump.false_positive = v;
+    }
+}
+
+fn bump_miss(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    if let Some(v) = unit_constant(p, st, "bump_miss PROBABILITY", "probability") {
+        d.models.bump.miss = v;
+    }
+}
+
+fn stuck(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let usage = "stuck bump|range|light INDEX VALUE [from TICK]";
+    if !p.arity(st.line, st.kw, st.args, 3, 5, usage) {
+        return;
+    }
+    let value = p.num(st.line, "value", st.args[2]);
+    let value = value.filter(|&v| match model_problem("value", v) {
+        Some(msg) => {
+            p.err(st.line, "value", msg);
+            false
+        }
+        None => true,
+    });
+    let from = fault_from(p, st.line, &st.args[3..]);
+    if let (Some(v), Some(from)) = (value, from) {
+        fault(p, d, st, FaultMode::Stuck(v), from);
+    }
+}
+
+fn dead(p: &mut Parser, d: &mut Draft, st: &Statement<'_>) {
+    let usage = "dead bump|range|light INDEX [from TICK]";
+    if !p.arity(st.line, st.kw, st.args, 2, 4, usage) {
+        return;
+    }
+    if let Some(from) = fault_from(p, st.line, &st.args[2..]) {
+        fault(p, d, st, FaultMode::Dead, from);
+    }
+}
+
+/// The optional `from TICK` of a fault (`Some(0)` when absent).
+fn fault_from(p: &mut Parser, line: usize, rest: &[&str]) -> Option<u64> {
+    match rest {
+        [] => Some(0),
+        ["from", t] => p.uint(line, "from", t),
+        _ => {
+            let msg = format!("`{}`: expected `from TICK`", rest.join(" "));
+            p.err(line, "from", msg);
+            None
+        }
+    }
+}
+
+/// The bank and index of a `stuck` / `dead` line (the index's range is checked by
+/// [`validate`], which knows the robot).
+fn fault(p: &mut Parser, d: &mut Draft, st: &Statement<'_>, mode: FaultMode, from: u64) {
+    let line = st.line;
+    let kind = SensorKind::from_keyword(st.args[0]);
+    if kind.is_none() {
+        let msg = format!(
+            "unknown sensor kind `{}` (bump, range or light)",
+            st.args[0]
+        );
+        p.err(line, "kind", msg);
+    }
+    let index = p.uint(line, "index", st.args[1]);
+    if let (Some(kind), Some(index)) = (kind, index) {
+        d.models.faults.push(Fault {
+            kind,
+            index: usize::try_from(index).unwrap_or(usize::MAX),
+            mode,
+            from_tick: from,
+            line,
+        });
     }
 }
 
@@ -852,6 +1049,7 @@ fn finish(p: &Parser, d: Draft, origin: &str) -> Option<WorldDesc> {
         task: d.task.map(|(t, _)| t).unwrap_or(Task::Sequence),
         go_signal: d.go_signal,
         max_ticks: d.max_ticks,
+        sensor_models: d.models,
         keyword_lines,
     })
 }
@@ -906,6 +1104,7 @@ pub fn validate(d: &WorldDesc) -> Vec<WorldError> {
     }
     check_lights(&mut e, d);
     check_sensors(&mut e, d);
+    check_models(&mut e, d);
     check_start(&mut e, d);
     e.0
 }
@@ -966,8 +1165,6 @@ fn check_constants(e: &mut Problems, d: &WorldDesc) {
         ("light_clamp", c.light_clamp, c.light_clamp > 0.0),
         ("light_radius", c.light_radius, c.light_radius >= 0.0),
         ("contact", c.contact, c.contact >= 0.0),
-        ("noise range", c.noise_range, c.noise_range >= 0.0),
-        ("noise light", c.noise_light, c.noise_light >= 0.0),
     ] {
         if !(v.is_finite() && min_ok) {
             e.err(line_of(d, field), field, format!("invalid value {v}"));
@@ -1174,6 +1371,91 @@ fn check_sensors(e: &mut Problems, d: &WorldDesc) {
                 format!("must be in (0, 180], got {}", s.half_width_deg),
             );
         }
+    }
+}
+
+/// The sensor models: every value in its range (for models built in code; a file's
+/// lines are checked as they are parsed), every fault on a sensor the robot has, at
+/// most one fault per sensor, a stuck bump at 0 or 1.
+fn check_models(e: &mut Problems, d: &WorldDesc) {
+    let m = &d.sensor_models;
+    for kind in [SensorKind::Range, SensorKind::Light] {
+        let Some(b) = m.bank(kind) else { continue };
+        let bits = b.bits.map_or(1.0, f64::from);
+        let period = if b.drift > 0.0 { b.drift_period } else { 1.0 };
+        for (kw, field, v) in [
+            ("noise", "sigma", b.sigma),
+            ("adc", "bits", bits),
+            ("gain", "gain", b.gain),
+            ("offset", "offset", b.offset),
+            ("drift", "amplitude", b.drift),
+            ("drift", "period", period),
+        ] {
+            if let Some(msg) = model_problem(field, v) {
+                let key = bank_key(kw, kind);
+                e.err(line_of(d, key), key, format!("{field} {msg}"));
+            }
+        }
+    }
+    for (kw, field, v) in [
+        ("ambient", "ambient", m.ambient),
+        ("bump_false", "probability", m.bump.false_positive),
+        ("bump_miss", "probability", m.bump.miss),
+    ] {
+        if let Some(msg) = model_problem(field, v) {
+            e.err(line_of(d, kw), kw, format!("{field} {msg}"));
+        }
+    }
+    for (i, f) in m.faults.iter().enumerate() {
+        check_fault(e, d, f, &m.faults[..i]);
+    }
+}
+
+/// One `stuck` / `dead` fault against the robot and the faults before it.
+fn check_fault(e: &mut Problems, d: &WorldDesc, f: &Fault, before: &[Fault]) {
+    let kw = match f.mode {
+        FaultMode::Stuck(_) => "stuck",
+        FaultMode::Dead => "dead",
+    };
+    let n = d.robot.count(f.kind);
+    if f.index >= n {
+        let k = f.kind.keyword();
+        let msg = if n == 0 {
+            format!("the robot has no {k} sensors")
+        } else {
+            format!(
+                "the robot has {n} {k} sensors (indices 0 to {}), not index {}",
+                n - 1,
+                f.index
+            )
+        };
+        e.err(f.line, "index", msg);
+    }
+    if let FaultMode::Stuck(v) = f.mode {
+        if let Some(msg) = model_problem("value", v) {
+            e.err(f.line, "value", msg);
+        } else if f.kind == SensorKind::Bump && v != 0.0 && v != 1.0 {
+            e.err(
+                f.line,
+                "value",
+                format!("a stuck bump sensor reads 0 (not pressed) or 1 (pressed), got {v}"),
+            );
+        }
+    }
+    if let Some(g) = before
+        .iter()
+        .find(|g| g.kind == f.kind && g.index == f.index)
+    {
+        e.err(
+            f.line,
+            kw,
+            format!(
+                "{} sensor {} already has a fault (line {})",
+                f.kind.keyword(),
+                f.index,
+                g.line
+            ),
+        );
     }
 }
 

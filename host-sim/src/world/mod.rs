@@ -20,6 +20,7 @@ pub mod cli;
 pub mod format;
 pub mod geometry;
 pub mod lights;
+pub mod models;
 pub mod optimum;
 pub mod robot;
 pub mod sensors;
@@ -34,6 +35,7 @@ pub use builtin::{builtin_description, builtin_names};
 pub use format::{WorldError, WorldFileError};
 pub use geometry::{Seg, V2};
 pub use lights::{GoSignal, Light, Task};
+pub use models::{BankModel, BumpModel, Fault, FaultMode, SensorModels};
 pub use optimum::{NoPath, OptimalPath};
 pub use robot::{Diagonal, RobotKind};
 pub use sensors::{Beam, Readings, SensorKind, SensorSpec};
@@ -224,10 +226,6 @@ pub struct Constants {
     pub light_radius: f64,
     /// Contact distance: bump sensors fire and lights are touched within this gap.
     pub contact: f64,
-    /// Gaussian noise σ added to normalised range readings (0 = off).
-    pub noise_range: f64,
-    /// Gaussian noise σ added to normalised light readings (0 = off).
-    pub noise_light: f64,
     /// Length of a diagonal absolute move.
     pub diagonal: Diagonal,
 }
@@ -240,8 +238,6 @@ impl Default for Constants {
             light_clamp: 1.0,
             light_radius: 3.0,
             contact: 0.25,
-            noise_range: 0.0,
-            noise_light: 0.0,
             diagonal: Diagonal::Unit,
         }
     }
@@ -270,6 +266,10 @@ pub struct WorldDesc {
     pub task: Task,
     /// The go-signal channel, if the world has one.
     pub go_signal: Option<GoSignal>,
+    /// The sensor models (Gaussian noise, quantisation, miscalibration, drift,
+    /// ambient light, faults, bump errors); all off by default.
+    #[serde(default)]
+    pub sensor_models: SensorModels,
     /// A world-level tick budget after which a run is done (`None` = no limit).
     pub max_ticks: Option<u64>,
     /// The line of each single-use keyword (`size`, `start`, `radius`, …) in the file,
@@ -424,6 +424,20 @@ impl World {
         let mut d = self.0.desc.clone();
         d.robot.start = start;
         World::from_desc(d)
+    }
+
+    /// The same world with other sensor models (validated like a file's model lines:
+    /// e.g. a fault naming a sensor the robot does not have is refused). The study's
+    /// way to make a noisy copy of any world, e.g. with [`SensorModels::board`].
+    pub fn with_sensor_models(&self, models: SensorModels) -> Result<World, Vec<WorldError>> {
+        let mut d = self.0.desc.clone();
+        d.sensor_models = models;
+        World::from_desc(d)
+    }
+
+    /// The sensor models.
+    pub fn sensor_models(&self) -> &SensorModels {
+        &self.0.desc.sensor_models
     }
 
     /// The description.

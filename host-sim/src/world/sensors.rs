@@ -18,9 +18,10 @@
 //!   its tick.
 //! - **extra** channel 0 (if the world has a go-signal): 1.0 on the go tick, else 0.
 //!
-//! Optional Gaussian noise (σ per kind, on the normalised value, then clamped to
-//! `[0, 1]`) comes from the run's seeded RNG. A switched-off sensor keeps its slot and
-//! reads the neutral value (bump `false`, range 1, light 0) with no noise.
+//! The sensor models of a real board (Gaussian noise, quantisation, miscalibration,
+//! drift, ambient light, stuck / dead sensors, bump errors) are in `world::models`,
+//! all seeded by the run's seed. A switched-off sensor keeps its
+//! slot and reads the neutral value (bump `false`, range 1, light 0) with no model.
 
 use super::geometry::V2;
 

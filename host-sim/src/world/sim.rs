@@ -16,6 +16,7 @@ use std::borrow::Borrow;
 
 use super::geometry::V2;
 use super::lights::touches;
+use super::models;
 use super::robot::{Action, RobotKind};
 use super::sensors::{Beam, Readings, SensorKind};
 use super::{Pose, Task, World};
@@ -56,8 +57,12 @@ pub struct SimState {
     pub extinguished: u32,
     /// Tick of the go-signal flash, if scheduled.
     pub go_tick: Option<u64>,
-    /// Noise RNG state.
+    /// Noise RNG state (the Gaussian noise's stream).
     pub rng: u64,
+    /// The key of the other sensor models' counter-based stream (derived from the sim
+    /// seed; see [`super::models`]). Absent in older states: 0.
+    #[serde(default)]
+    pub model_key: u64,
     /// Enabled-sensor masks per kind `[bump, range, light]`, bit `i` = sensor `i`.
     pub enabled: [u16; 3],
     /// Whether the run is over.
@@ -188,6 +193,7 @@ pub struct Sim {
     extinguished: u32,
     go_tick: Option<u64>,
     rng: u64,
+    model_key: u64,
     enabled: [u16; 3],
     done: bool,
 }
@@ -226,7 +232,8 @@ pub(crate) fn try_move(world: &World, p: V2, m: V2) -> (V2, f64) {
 }
 
 impl Sim {
-    /// A run at the world's start pose. `seed` drives the sensor noise (if any).
+    /// A run at the world's start pose. `seed` drives the sensor noise and the other
+    /// sensor models (if any).
     pub fn new(world: impl Borrow<World>, seed: u64) -> Sim {
         let world: World = world.borrow().clone();
         let n = world.lights.len();
@@ -252,6 +259,7 @@ impl Sim {
             extinguished: 0,
             go_tick: world.go_signal.and_then(|g| g.tick),
             rng: seed,
+            model_key: models::model_key(seed),
             enabled,
             done: false,
             world,
@@ -407,6 +415,7 @@ impl Sim {
             extinguished: self.extinguished,
             go_tick: self.go_tick,
             rng: self.rng,
+            model_key: self.model_key,
             enabled: self.enabled,
             done: self.done,
         }
@@ -449,6 +458,7 @@ impl Sim {
         self.extinguished = s.extinguished;
         self.go_tick = s.go_tick;
         self.rng = s.rng;
+        self.model_key = s.model_key;
         self.enabled = s.enabled;
         self.done = s.done;
         Ok(())
@@ -461,110 +471,211 @@ impl Sim {
         r
     }
 
-    /// The readings at the current tick, written into `out` (cleared first).
+    /// The readings at the current tick, written into `out` (cleared first): what the
+    /// board measures, every sensor model of the world applied.
     pub fn sense_into(&mut self, out: &mut Readings) {
+        self.rng = self.sense_with(out, true);
+    }
+
+    /// The true readings at the current tick: what a perfect board would read, without
+    /// any sensor model (noise, quantisation, miscalibration, faults, bump errors).
+    /// Draws nothing: the run goes on exactly as without this call. For the viewer.
+    pub fn true_readings(&self) -> Readings {
+        let mut r = Readings::default();
+        let _ = self.sense_with(&mut r, false);
+        r
+    }
+
+    /// Sensor `index` of an analogue bank's gain and offset for this run (1 and 0
+    /// without miscalibration); `None` for bump or a missing sensor.
+    pub fn calibration(&self, kind: SensorKind, index: usize) -> Option<(f64, f64)> {
+        let m = self.world.sensor_models.bank(kind)?;
+        (index < self.world.robot.count(kind))
+            .then(|| models::calibration(self.model_key, m, kind, index))
+    }
+
+    /// Sense into `out`, with or without the sensor models; returns the noise RNG
+    /// state after it.
+    fn sense_with(&self, out: &mut Readings, with_models: bool) -> u64 {
         out.bump.clear();
         out.range.clear();
         out.light.clear();
         out.extra.clear();
-        let world = &self.world;
         let mut rng = self.rng;
-        let d = world.derived();
-        let c = &world.constants;
-        let p = self.pos;
-        let k = self.heading as usize & 7;
-        let rad = world.robot.radius;
-
-        // bump strips
-        if !d.bump_idx.is_empty() {
-            let mut fired = [false; super::MAX_BUMP];
-            let reach = rad + c.contact;
-            d.solid.contacts(p, reach, |v| {
-                let l2 = v.len2();
-                for (j, &si) in d.bump_idx.iter().enumerate().take(super::MAX_BUMP) {
-                    let s = d.sensor_dirs[si][k];
-                    let cw = d.bump_cos[j];
-                    let dot = v.dot(s);
-                    let inside = if l2 == 0.0 {
-                        true
-                    } else if cw >= 0.0 {
-                        dot >= 0.0 && dot * dot >= l2 * cw * cw
-                    } else {
-                        dot >= 0.0 || dot * dot <= l2 * cw * cw
-                    };
-                    if inside {
-                        fired[j] = true;
-                    }
-                }
-            });
-            for (j, f) in fired.iter().enumerate().take(d.bump_idx.len()) {
-                let on = self.enabled[0] & (1 << j) != 0;
-                let _ = out.bump.push(*f && on);
-            }
+        self.sense_bump(out, with_models);
+        self.sense_range(out, with_models.then_some(&mut rng));
+        self.sense_light(out, with_models.then_some(&mut rng));
+        if self.world.go_signal.is_some() {
+            let _ = out.extra.push(if self.flash() { 1.0 } else { 0.0 });
         }
+        rng
+    }
 
-        // range finders
-        let tmax = rad + c.range_max;
+    /// Whether the go-signal flashes at the current tick.
+    fn flash(&self) -> bool {
+        self.go_tick.is_some() && self.go_tick == Some(self.tick)
+    }
+
+    /// Bump strips (with misses, false positives and faults when `with_models`).
+    fn sense_bump(&self, out: &mut Readings, with_models: bool) {
+        let world = &self.world;
+        let d = world.derived();
+        if d.bump_idx.is_empty() {
+            return;
+        }
+        let k = self.heading as usize & 7;
+        let mut fired = [false; super::MAX_BUMP];
+        let reach = world.robot.radius + world.constants.contact;
+        d.solid.contacts(self.pos, reach, |v| {
+            let l2 = v.len2();
+            for (j, &si) in d.bump_idx.iter().enumerate().take(super::MAX_BUMP) {
+                let s = d.sensor_dirs[si][k];
+                let cw = d.bump_cos[j];
+                let dot = v.dot(s);
+                let inside = if l2 == 0.0 {
+                    true
+                } else if cw >= 0.0 {
+                    dot >= 0.0 && dot * dot >= l2 * cw * cw
+                } else {
+                    dot >= 0.0 || dot * dot <= l2 * cw * cw
+                };
+                if inside {
+                    fired[j] = true;
+                }
+            }
+        });
+        let m = &world.sensor_models;
+        for (j, f) in fired.iter().enumerate().take(d.bump_idx.len()) {
+            let on = self.enabled[0] & (1 << j) != 0;
+            let mut b = *f && on;
+            if on && with_models {
+                b = models::bump_reading(self.model_key, &m.bump, j, self.tick, b);
+                if let Some(x) = self.fault_value(SensorKind::Bump, j) {
+                    b = x >= 0.5;
+                }
+            }
+            let _ = out.bump.push(b);
+        }
+    }
+
+    /// Range finders (`rng`: apply the models, drawing the noise from it).
+    fn sense_range(&self, out: &mut Readings, mut rng: Option<&mut u64>) {
+        let world = &self.world;
+        let d = world.derived();
+        let rad = world.robot.radius;
+        let k = self.heading as usize & 7;
+        let tmax = rad + world.constants.range_max;
         for (j, &si) in d.range_idx.iter().enumerate() {
             let v = if self.enabled[1] & (1 << j) != 0 {
                 let u = d.sensor_dirs[si][k];
-                let t = d.range.raycast_inv(p, u, d.sensor_inv[si][k], tmax);
-                let mut v = ((t - rad) * d.inv_range_max).clamp(0.0, 1.0);
-                if c.noise_range > 0.0 {
-                    v = (v + c.noise_range * gauss(&mut rng)).clamp(0.0, 1.0);
+                let t = d.range.raycast_inv(self.pos, u, d.sensor_inv[si][k], tmax);
+                let v = ((t - rad) * d.inv_range_max).clamp(0.0, 1.0);
+                match rng.as_deref_mut() {
+                    Some(r) => self.measure(SensorKind::Range, j, v, r),
+                    None => v,
                 }
-                v as f32
             } else {
                 1.0
             };
-            let _ = out.range.push(v);
+            let _ = out.range.push(v as f32);
         }
+    }
 
-        // light sensors
-        let flash = self.go_tick.is_some() && self.go_tick == Some(self.tick);
-        let photo_flash = flash && world.go_signal.is_some_and(|g| g.photo);
+    /// Light sensors (`rng`: apply the models, drawing the noise from it).
+    fn sense_light(&self, out: &mut Readings, mut rng: Option<&mut u64>) {
+        let world = &self.world;
+        let d = world.derived();
+        let rad = world.robot.radius;
+        let k = self.heading as usize & 7;
+        let photo_flash = self.flash() && world.go_signal.is_some_and(|g| g.photo);
         for (j, &si) in d.light_idx.iter().enumerate() {
             let v = if self.enabled[2] & (1 << j) != 0 {
                 if photo_flash {
-                    1.0
+                    // saturated: the ADC's full scale; only a fault changes it
+                    match (rng.is_some(), self.fault_value(SensorKind::Light, j)) {
+                        (true, Some(x)) => x,
+                        _ => 1.0,
+                    }
                 } else {
-                    let q = p + d.sensor_dirs[si][k] * rad;
-                    let mut sum = 0.0f64;
-                    let mut mask = self.lights_on;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let Some(l) = world.lights.get(i) else { break };
-                        let dv = l.pos - q;
-                        let d2 = dv.len2();
-                        if !d.opaque.is_empty() && d2 > 0.0 {
-                            let dist = d2.sqrt();
-                            if d.opaque.raycast(q, dv * (1.0 / dist), dist) < dist {
-                                continue; // occluded
-                            }
-                        }
-                        sum += if d2 > 0.0 {
-                            c.light_k / d2
-                        } else {
-                            f64::INFINITY
-                        };
+                    let v = self.true_light(self.pos + d.sensor_dirs[si][k] * rad);
+                    match rng.as_deref_mut() {
+                        Some(r) => self.measure(SensorKind::Light, j, v, r),
+                        None => v,
                     }
-                    let mut v = sum.min(c.light_clamp) * d.inv_clamp;
-                    if c.noise_light > 0.0 {
-                        v = (v + c.noise_light * gauss(&mut rng)).clamp(0.0, 1.0);
-                    }
-                    v as f32
                 }
             } else {
                 0.0
             };
-            let _ = out.light.push(v);
+            let _ = out.light.push(v as f32);
         }
+    }
 
-        if world.go_signal.is_some() {
-            let _ = out.extra.push(if flash { 1.0 } else { 0.0 });
+    /// The true light reading of a sensor at `q`: `min(Σ K/d², C) / C` over the lit,
+    /// unoccluded lights.
+    fn true_light(&self, q: V2) -> f64 {
+        let world = &self.world;
+        let d = world.derived();
+        let c = &world.constants;
+        let mut sum = 0.0f64;
+        let mut mask = self.lights_on;
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let Some(l) = world.lights.get(i) else { break };
+            let dv = l.pos - q;
+            let d2 = dv.len2();
+            if !d.opaque.is_empty() && d2 > 0.0 {
+                let dist = d2.sqrt();
+                if d.opaque.raycast(q, dv * (1.0 / dist), dist) < dist {
+                    continue; // occluded
+                }
+            }
+            sum += if d2 > 0.0 {
+                c.light_k / d2
+            } else {
+                f64::INFINITY
+            };
         }
-        self.rng = rng;
+        sum.min(c.light_clamp) * d.inv_clamp
+    }
+
+    /// The measured value of analogue sensor `j` of `kind` whose true value is `v`:
+    /// the models in their documented order ([`models`]). With Gaussian noise only,
+    /// exactly the simulator's historical arithmetic (one deviate from `rng`).
+    fn measure(&self, kind: SensorKind, j: usize, v: f64, rng: &mut u64) -> f64 {
+        let models = &self.world.sensor_models;
+        let Some(m) = models.bank(kind) else { return v };
+        let ambient = if kind == SensorKind::Light {
+            models.ambient
+        } else {
+            0.0
+        };
+        let mut v = v;
+        if m.has_calibration() || ambient > 0.0 {
+            v = models::miscalibrate(self.model_key, m, ambient, kind, j, self.tick, v);
+            if m.sigma > 0.0 {
+                v += m.sigma * gauss(rng);
+            }
+            v = v.clamp(0.0, 1.0);
+            if let Some(bits) = m.bits {
+                v = models::quantise(v, bits);
+            }
+        } else if m.sigma > 0.0 {
+            v = (v + m.sigma * gauss(rng)).clamp(0.0, 1.0);
+        }
+        self.fault_value(kind, j).unwrap_or(v)
+    }
+
+    /// The value a stuck or dead sensor reads at the current tick, if it is faulty now.
+    fn fault_value(&self, kind: SensorKind, j: usize) -> Option<f64> {
+        let faults = &self.world.sensor_models.faults;
+        if faults.is_empty() {
+            return None;
+        }
+        faults
+            .iter()
+            .find(|f| f.kind == kind && f.index == j)
+            .and_then(|f| f.value_at(self.tick))
     }
 
     /// Apply one motor command (bits above the robot's motor width are ignored) and
