@@ -101,6 +101,13 @@ pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
 /// # Errors
 /// Unreadable or mismatched reports, or outputs that cannot be written.
 pub fn run_merge_cli(args: &MergeArgs) -> Result<(), ExperimentError> {
+    if args
+        .files
+        .first()
+        .is_some_and(|f| crate::experiments::noise::is_noise_report(f))
+    {
+        return super::noise::run_merge(args);
+    }
     // Shards of a delayed study (detected from the first file's `experiment`).
     if args
         .files

@@ -4,6 +4,7 @@
 
 pub mod delayed;
 pub mod experiment;
+pub mod noise;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,7 +48,7 @@ pub enum Command {
     Render(crate::render::RenderArgs),
     /// What every firmware controller holds in RAM (`--json -` for JSON).
     Footprint(crate::footprint::FootprintArgs),
-    /// Run a study: `experiment crill|merge|meeden [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
+    /// Run a study: `experiment crill|merge|meeden|noise|delayed-1|delayed-2 [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
     Experiment(Box<ExperimentArgs>),
     /// Join shard reports of one experiment (crill, merge, meeden, delayed-1/2) into one
     /// report.
@@ -103,7 +104,11 @@ pub struct ExperimentArgs {
     /// Which study: crill (table 2), merge (table 6), meeden (1-D validation),
     /// delayed-1 / delayed-2 (ch. 9, see docs/DELAYED.md).
     #[arg(value_parser = clap::builder::PossibleValuesParser::new(
-        crate::experiments::NAMES.iter().chain(delayed::NAMES.iter()).copied()
+        crate::experiments::NAMES
+            .iter()
+            .chain(delayed::NAMES.iter())
+            .chain(std::iter::once(&crate::experiments::noise::NAME))
+            .copied()
     ))]
     pub name: String,
     /// Runs per variant.
@@ -151,6 +156,9 @@ pub struct ExperimentArgs {
     /// Options of delayed-1 / delayed-2.
     #[command(flatten)]
     pub delayed: delayed::DelayedArgs,
+    /// Options of noise.
+    #[command(flatten)]
+    pub noise: noise::NoiseArgs,
 }
 
 /// `host-sim merge-results A.json B.json … [--out DIR] [--json FILE]`.
@@ -169,6 +177,15 @@ pub struct MergeArgs {
 
 /// Runs `host-sim experiment`: a delayed-response study or one of the thesis' others.
 fn run_experiment(args: &ExperimentArgs) -> Result<(), crate::experiments::ExperimentError> {
+    if args.name == crate::experiments::noise::NAME {
+        return noise::run_cli(args);
+    }
+    if args.noise.any() {
+        return Err(crate::experiments::ExperimentError::Usage(format!(
+            "--levels, --bits, --gain and --critics belong to `experiment noise`, not `{}`",
+            args.name
+        )));
+    }
     if delayed::is_delayed(&args.name) {
         return delayed::run_experiment(args)
             .map_err(|e| crate::experiments::ExperimentError::Usage(e.to_string()));

@@ -24,6 +24,7 @@
 pub mod crill;
 pub mod meeden;
 pub mod merge;
+pub mod noise;
 
 use std::path::Path;
 
@@ -335,6 +336,23 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         return Err(ExperimentError::Usage("--runs must be at least 1".into()));
     }
     let (world, tick_limit) = resolve_world(exp, s.world.as_deref(), s.tick_limit)?;
+    run_in_world(exp, s, &world, tick_limit)
+}
+
+/// [`run`] in a world already resolved (e.g. a copy with sensor models) with its tick
+/// limit; `s.world` is not read.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_in_world(
+    exp: &Experiment,
+    s: &Settings,
+    world: &World,
+    tick_limit: u32,
+) -> Result<Report, ExperimentError> {
+    if s.runs == 0 {
+        return Err(ExperimentError::Usage("--runs must be at least 1".into()));
+    }
     let variants: Vec<Variant> = select_variants(exp, s.variants.as_deref())?
         .into_iter()
         .map(|v| {
@@ -356,7 +374,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         unit: "runs",
     };
     let records = par_map(&jobs, s.jobs, progress, |&(v, r)| {
-        run_record(exp, &world, variants[v], s, &opts, r)
+        run_record(exp, world, variants[v], s, &opts, r)
     })?;
     let mut per_variant: Vec<Vec<RunRecord>> = vec![Vec::new(); variants.len()];
     for (&(v, _), rec) in jobs.iter().zip(records) {
