@@ -19,8 +19,8 @@ pub use framing::{
 };
 pub use handshake::HandshakeError;
 pub use message::{
-    Combine, ControllerConfig, ControllerKind, CriticConfig, Fault, FaultCode, GateRule, Hello,
-    HelloAck, Message, ModuleTraining, MotorCommand, SensorFrame, SignalMerge, StateChunk,
+    Combine, ControllerConfig, ControllerKind, CriticConfig, CriticMode, Fault, FaultCode, GateRule, Hello,
+    HelloAck, Message, ModuleTraining, MotorCommand, RobustCritic, SensorFrame, SignalMerge, StateChunk,
     Telemetry, UnknownName,
 };
 pub use schema::{SCHEMA, SCHEMA_ID, fnv1a32};

@@ -364,10 +364,15 @@ pub struct CriticConfig {
     pub light_deadband: f32,
     /// How the three signals become one for single-signal learners (ME, MERGe, …).
     pub merge: SignalMerge,
+    /// How the range and light policies judge a move: the thesis' tick-to-tick
+    /// comparison or the noise-robust one.
+    pub mode: CriticMode,
+    /// The parameters of [`CriticMode::Robust`] (ignored by [`CriticMode::Thesis`]).
+    pub robust: RobustCritic,
 }
 
 impl Default for CriticConfig {
-    /// `{ Max, Min, 0.25, 0.0, Selector }`.
+    /// `{ Max, Min, 0.25, 0.0, Selector, Thesis, RobustCritic::default() }`.
     fn default() -> Self {
         CriticConfig {
             light_combine: Combine::Max,
@@ -375,6 +380,52 @@ impl Default for CriticConfig {
             range_threshold: 0.25,
             light_deadband: 0.0,
             merge: SignalMerge::Selector,
+            mode: CriticMode::Thesis,
+            robust: RobustCritic::default(),
+        }
+    }
+}
+
+named_enum! {
+    /// How the range and light policies judge a move. Default: [`CriticMode::Thesis`].
+    #[derive(Default)]
+    pub enum CriticMode {
+        /// Thesis 6.2.2: the sign of the change of the combined reading from the
+        /// previous tick to this one (`light_deadband` for light).
+        #[default]
+        Thesis => "thesis",
+        /// The change of the combined reading against a low-pass-filtered past reading,
+        /// neutral within a deadband of `noise_k` times the on-line estimate of the
+        /// tick-to-tick noise (see [`RobustCritic`]).
+        Robust => "robust",
+    }
+}
+
+/// The parameters of [`CriticMode::Robust`], the same for the range and light policies
+/// (each keeps its own filter and noise estimate).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+pub struct RobustCritic {
+    /// Weight α of the newest reading in the exponential low-pass filter of the
+    /// combined reading, in `(0, 1]` (1 = no filter: the previous raw reading).
+    pub filter: f32,
+    /// Rate β of the on-line noise estimate (a running mean of the absolute
+    /// tick-to-tick change), in `(0, 1]`; it starts as a plain mean of the first
+    /// `1/β` changes.
+    pub noise_rate: f32,
+    /// A change within `noise_k` × the noise estimate is neutral; finite, in `[0, 100]`.
+    pub noise_k: f32,
+    /// The deadband is never below this (e.g. one ADC step); in `[0, 1]`.
+    pub noise_floor: f32,
+}
+
+impl Default for RobustCritic {
+    /// `{ 0.25, 1/64, 1.0, 0.0 }` (docs/CONTROLLERS.md §3 gives the measurements).
+    fn default() -> Self {
+        RobustCritic {
+            filter: 0.25,
+            noise_rate: 0.015_625,
+            noise_k: 1.0,
+            noise_floor: 0.0,
         }
     }
 }

@@ -53,6 +53,13 @@ pub fn golden_config() -> ControllerConfig {
             range_threshold: 0.25,
             light_deadband: 0.0,
             merge: SignalMerge::Priority,
+            mode: CriticMode::Robust,
+            robust: RobustCritic {
+                filter: 0.5,
+                noise_rate: 0.031_25,
+                noise_k: 2.0,
+                noise_floor: 0.001,
+            },
         },
     }
 }
@@ -132,6 +139,13 @@ pub fn largest_messages() -> Vec<Message> {
             range_threshold: f32::MAX,
             light_deadband: f32::MIN,
             merge: SignalMerge::Sum,
+            mode: CriticMode::Robust,
+            robust: RobustCritic {
+                filter: f32::MAX,
+                noise_rate: f32::MAX,
+                noise_k: f32::MAX,
+                noise_floor: f32::MAX,
+            },
         },
         ..ControllerConfig::default()
     };
@@ -241,14 +255,25 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
         f.clone(),
         f.clone(),
         pick(&SignalMerge::ALL),
+        pick(&CriticMode::ALL),
+        (f.clone(), f.clone(), f.clone(), f.clone()),
     )
-        .prop_map(|(lc, rc, rt, ld, m)| CriticConfig {
-            light_combine: lc,
-            range_combine: rc,
-            range_threshold: rt,
-            light_deadband: ld,
-            merge: m,
-        });
+        .prop_map(
+            |(lc, rc, rt, ld, m, mode, (fi, nr, nk, nf))| CriticConfig {
+                light_combine: lc,
+                range_combine: rc,
+                range_threshold: rt,
+                light_deadband: ld,
+                merge: m,
+                mode,
+                robust: RobustCritic {
+                    filter: fi,
+                    noise_rate: nr,
+                    noise_k: nk,
+                    noise_floor: nf,
+                },
+            },
+        );
     (
         (f.clone(), f.clone(), f.clone(), f.clone()),
         (any::<bool>(), any::<bool>()),
