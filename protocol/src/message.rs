@@ -394,37 +394,55 @@ named_enum! {
         /// previous tick to this one (`light_deadband` for light).
         #[default]
         Thesis => "thesis",
-        /// The change of the combined reading against a low-pass-filtered past reading,
-        /// neutral within a deadband of `noise_k` times the on-line estimate of the
-        /// tick-to-tick noise (see [`RobustCritic`]).
+        /// A filtered reading against a more slowly filtered past one, neutral within
+        /// a deadband of `k` times the noise of that difference, estimated on-line
+        /// (see [`RobustCritic`]).
         Robust => "robust",
     }
 }
 
-/// The parameters of [`CriticMode::Robust`], the same for the range and light policies
-/// (each keeps its own filter and noise estimate).
+/// The parameters of [`CriticMode::Robust`] (docs/CONTROLLERS.md §3). Each of the
+/// range and light policies keeps two exponential low-pass filters of its combined
+/// reading — a fast one ("now") and a slow one ("the past") — and judges a move by
+/// `fast_t − slow_{t−1}`: neutral within `k` standard deviations of what that difference
+/// is under noise alone, estimated on-line from the readings themselves.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct RobustCritic {
-    /// Weight α of the newest reading in the exponential low-pass filter of the
-    /// combined reading, in `(0, 1]` (1 = no filter: the previous raw reading).
-    pub filter: f32,
+    /// Light: weight α of the newest reading in the fast filter, in `(0, 1]`
+    /// (1 = the raw reading).
+    pub light_fast: f32,
+    /// Light: weight α of the newest reading in the slow filter, in `(0, 1]`
+    /// (1 = the previous raw reading: with `light_fast` 1 the thesis' difference).
+    pub light_slow: f32,
+    /// Light: a difference within `light_k` noise standard deviations is neutral;
+    /// in `[0, 100]`.
+    pub light_k: f32,
+    /// Range: as `light_fast`.
+    pub range_fast: f32,
+    /// Range: as `light_slow`.
+    pub range_slow: f32,
+    /// Range: as `light_k`.
+    pub range_k: f32,
     /// Rate β of the on-line noise estimate (a running mean of the absolute
-    /// tick-to-tick change), in `(0, 1]`; it starts as a plain mean of the first
-    /// `1/β` changes.
+    /// tick-to-tick change of the raw reading), in `(0, 1]`; it is the plain mean of
+    /// the changes seen until there are `1/β` of them.
     pub noise_rate: f32,
-    /// A change within `noise_k` × the noise estimate is neutral; finite, in `[0, 100]`.
-    pub noise_k: f32,
-    /// The deadband is never below this (e.g. one ADC step); in `[0, 1]`.
+    /// The deadband is never below this (e.g. one ADC step), in `[0, 1]`.
     pub noise_floor: f32,
 }
 
 impl Default for RobustCritic {
-    /// `{ 0.25, 1/64, 1.0, 0.0 }` (docs/CONTROLLERS.md §3 gives the measurements).
+    /// `{ light 1.0 / 0.25 / 1.0, range 1.0 / 1.0 / 0.0, noise_rate 1/64, floor 0 }`
+    /// (docs/CONTROLLERS.md §3 gives the measurements).
     fn default() -> Self {
         RobustCritic {
-            filter: 0.25,
+            light_fast: 1.0,
+            light_slow: 0.25,
+            light_k: 1.0,
+            range_fast: 1.0,
+            range_slow: 1.0,
+            range_k: 0.0,
             noise_rate: 0.015_625,
-            noise_k: 1.0,
             noise_floor: 0.0,
         }
     }

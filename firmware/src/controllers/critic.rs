@@ -28,7 +28,7 @@
 
 use core::fmt;
 
-use protocol::{Combine, CriticConfig, SignalMerge};
+use protocol::{Combine, CriticConfig, CriticMode, RobustCritic, SignalMerge};
 
 use super::inputs::Inputs;
 use super::state::{Loader, Persist, Saver};
@@ -190,7 +190,20 @@ pub enum CriticConfigError {
     RangeThreshold(f32),
     /// `light_deadband` must be finite and in `[0, 1]`.
     LightDeadband(f32),
+    /// A robust filter weight (`robust.light_fast`, `light_slow`, `range_fast`,
+    /// `range_slow`, named by the `&str`) must be finite and in `(0, 1]`.
+    Filter(&'static str, f32),
+    /// `robust.light_k` or `robust.range_k` (named) must be finite and in
+    /// `[0, MAX_NOISE_K]`.
+    NoiseK(&'static str, f32),
+    /// `robust.noise_rate` must be finite and in `(0, 1]`.
+    NoiseRate(f32),
+    /// `robust.noise_floor` must be finite and in `[0, 1]`.
+    NoiseFloor(f32),
 }
+
+/// Largest accepted `robust.light_k` / `robust.range_k`.
+pub const MAX_NOISE_K: f32 = 100.0;
 
 impl fmt::Display for CriticConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -200,6 +213,21 @@ impl fmt::Display for CriticConfigError {
             }
             CriticConfigError::LightDeadband(v) => {
                 write!(f, "critic light_deadband {v} is not a number in [0, 1]")
+            }
+            CriticConfigError::Filter(name, v) => {
+                write!(f, "critic robust {name} {v} is not a number in (0, 1]")
+            }
+            CriticConfigError::NoiseK(name, v) => {
+                write!(
+                    f,
+                    "critic robust {name} {v} is not a number in [0, {MAX_NOISE_K}]"
+                )
+            }
+            CriticConfigError::NoiseRate(v) => {
+                write!(f, "critic robust noise_rate {v} is not a number in (0, 1]")
+            }
+            CriticConfigError::NoiseFloor(v) => {
+                write!(f, "critic robust noise_floor {v} is not a number in [0, 1]")
             }
         }
     }
@@ -241,16 +269,120 @@ struct Memory {
     /// The policy fig. 13's selector picks after the previous verdict
     /// ([`Reinforcement::selected`]): what [`SignalMerge::Selector`] reads next.
     selected: SensorType,
+    /// [`CriticMode::Robust`]: the range reading's filter and noise estimate.
+    range_track: Track,
+    /// [`CriticMode::Robust`]: the light reading's filter and noise estimate.
+    light_track: Track,
+    /// [`CriticMode::Robust`]: tick-to-tick changes seen so far (saturating at
+    /// [`MAX_SAMPLES`]): the noise estimate is their plain mean until `1/noise_rate`.
+    samples: u16,
+}
+
+/// Where the sample count of the robust critic stops.
+pub const MAX_SAMPLES: u16 = u16::MAX;
+
+impl Memory {
+    const EMPTY: Memory = Memory {
+        valid: false,
+        contact: false,
+        range: None,
+        light: None,
+        selected: SensorType::Light,
+        range_track: Track::ZERO,
+        light_track: Track::ZERO,
+        samples: 0,
+    };
 }
 
 impl Default for Memory {
     fn default() -> Memory {
-        Memory {
-            valid: false,
-            contact: false,
-            range: None,
-            light: None,
-            selected: SensorType::Light,
+        Memory::EMPTY
+    }
+}
+
+/// What [`CriticMode::Robust`] keeps of one combined reading (range or light).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Track {
+    /// The reading through the fast low-pass filter (weight `fast` on the newest).
+    fast: f32,
+    /// The reading through the slow low-pass filter (weight `slow` on the newest).
+    slow: f32,
+    /// The running mean of the absolute tick-to-tick change of the raw reading: the
+    /// on-line noise scale.
+    noise: f32,
+}
+
+/// One policy's robust parameters, as [`Track::step`] uses them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TrackParams {
+    /// Weight of the newest reading in the fast filter.
+    fast: f32,
+    /// Weight of the newest reading in the slow filter.
+    slow: f32,
+    /// `k² · (π/4) · V`: the squared deadband per squared mean absolute change (see
+    /// [`noise_variance_ratio`]).
+    scale: f32,
+}
+
+impl TrackParams {
+    fn new(fast: f32, slow: f32, k: f32) -> TrackParams {
+        TrackParams {
+            fast,
+            slow,
+            scale: k * k * (core::f32::consts::PI / 4.0) * noise_variance_ratio(fast, slow),
+        }
+    }
+}
+
+/// `Var(fast_t − slow_{t−1}) / σ²` when the reading is white noise of variance `σ²`
+/// (`fast`, `slow` the filters' weights on the newest reading, in `(0, 1]`): the EMA
+/// of weight `a` has variance `a / (2 − a)`, and the covariance of `fast_t` with
+/// `slow_{t−1}` is `f·s·(1 − f) / (1 − (1 − f)(1 − s))`. 2 for `fast = slow = 1`
+/// (a raw tick-to-tick difference), → 1 for `fast = 1`, `slow → 0`.
+pub fn noise_variance_ratio(fast: f32, slow: f32) -> f32 {
+    let (f, s) = (fast, slow);
+    // `f, s` in (0, 1]: `2 − f ≥ 1`, `2 − s ≥ 1`, and `f + s − f·s = 1 − (1−f)(1−s)`
+    // ≥ max(f, s) > 0, so no divisor is zero.
+    let cov = f * s * (1.0 - f) / (f + s - f * s);
+    (f / (2.0 - f) + s / (2.0 - s) - 2.0 * cov).max(0.0)
+}
+
+impl Track {
+    const ZERO: Track = Track {
+        fast: 0.0,
+        slow: 0.0,
+        noise: 0.0,
+    };
+
+    /// A track starting at `reading` (no change seen yet).
+    const fn start(reading: Option<f32>) -> Track {
+        match reading {
+            Some(x) => Track {
+                fast: x,
+                slow: x,
+                noise: 0.0,
+            },
+            None => Track::ZERO,
+        }
+    }
+
+    /// Takes the new raw reading `now` (the previous raw one was `before`): updates the
+    /// noise estimate with rate `rate` and the filters, and judges `fast_t − slow_{t−1}`
+    /// against the deadband `max(floor, k·σ̂)` (compared squared: no square root).
+    /// Filtered values stay within the hull of the readings, the noise estimate within
+    /// that of their differences, so everything is finite for finite readings.
+    fn step(&mut self, before: f32, now: f32, rate: f32, p: &TrackParams, floor: f32) -> Signal {
+        let change = (now - before).abs();
+        self.noise += rate * (change - self.noise);
+        let past = self.slow;
+        self.fast += p.fast * (now - self.fast);
+        self.slow += p.slow * (now - self.slow);
+        let delta = self.fast - past;
+        let deadband_sq = (p.scale * self.noise * self.noise).max(floor * floor);
+        if delta * delta <= deadband_sq {
+            Signal::Neutral
+        } else {
+            Signal::from_sign(i32::from(delta > 0.0) - i32::from(delta < 0.0))
         }
     }
 }
@@ -259,6 +391,10 @@ impl Default for Memory {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Critic {
     cfg: CriticConfig,
+    /// [`CriticMode::Robust`]: the range policy's filters and deadband scale.
+    range_params: TrackParams,
+    /// [`CriticMode::Robust`]: the light policy's.
+    light_params: TrackParams,
     memory: Memory,
 }
 
@@ -280,8 +416,33 @@ impl Critic {
         if !(d.is_finite() && (0.0..=1.0).contains(&d)) {
             return Err(CriticConfigError::LightDeadband(d));
         }
+        let r = &cfg.robust;
+        let unit_open = |x: f32| x.is_finite() && x > 0.0 && x <= 1.0;
+        for (name, v) in [
+            ("light_fast", r.light_fast),
+            ("light_slow", r.light_slow),
+            ("range_fast", r.range_fast),
+            ("range_slow", r.range_slow),
+        ] {
+            if !unit_open(v) {
+                return Err(CriticConfigError::Filter(name, v));
+            }
+        }
+        for (name, v) in [("light_k", r.light_k), ("range_k", r.range_k)] {
+            if !(v.is_finite() && (0.0..=MAX_NOISE_K).contains(&v)) {
+                return Err(CriticConfigError::NoiseK(name, v));
+            }
+        }
+        if !unit_open(r.noise_rate) {
+            return Err(CriticConfigError::NoiseRate(r.noise_rate));
+        }
+        if !(r.noise_floor.is_finite() && (0.0..=1.0).contains(&r.noise_floor)) {
+            return Err(CriticConfigError::NoiseFloor(r.noise_floor));
+        }
         Ok(Critic {
             cfg: *cfg,
+            range_params: TrackParams::new(r.range_fast, r.range_slow, r.range_k),
+            light_params: TrackParams::new(r.light_fast, r.light_slow, r.light_k),
             memory: Memory::default(),
         })
     }
@@ -295,13 +456,31 @@ impl Critic {
             range_threshold: 0.0,
             light_deadband: 0.0,
             merge: SignalMerge::Priority,
+            mode: CriticMode::Thesis,
+            robust: RobustCritic {
+                light_fast: 0.0,
+                light_slow: 0.0,
+                light_k: 0.0,
+                range_fast: 0.0,
+                range_slow: 0.0,
+                range_k: 0.0,
+                noise_rate: 0.0,
+                noise_floor: 0.0,
+            },
+        },
+        range_params: TrackParams {
+            fast: 0.0,
+            slow: 0.0,
+            scale: 0.0,
+        },
+        light_params: TrackParams {
+            fast: 0.0,
+            slow: 0.0,
+            scale: 0.0,
         },
         memory: Memory {
-            valid: false,
-            contact: false,
-            range: None,
-            light: None,
             selected: SensorType::Touch,
+            ..Memory::EMPTY
         },
     };
 
@@ -327,19 +506,68 @@ impl Critic {
         let range = combine(self.cfg.range_combine, now.range());
         let light = combine(self.cfg.light_combine, now.light());
         let prev = self.memory;
-        let verdict = prev.valid.then(|| Reinforcement {
-            touch: touch_policy(prev.contact, contact),
-            range: range_policy(prev.range, range, self.cfg.range_threshold),
-            light: light_policy(prev.light, light, self.cfg.light_deadband),
-        });
-        self.memory = Memory {
+        let mut next = Memory {
             valid: true,
             contact,
             range,
             light,
-            selected: Reinforcement::selected(verdict.as_ref()),
+            ..prev
         };
+        let verdict = if !prev.valid {
+            if self.cfg.mode == CriticMode::Robust {
+                next.range_track = Track::start(range);
+                next.light_track = Track::start(light);
+            }
+            next.samples = 0;
+            None
+        } else {
+            let (range_signal, light_signal) = match self.cfg.mode {
+                CriticMode::Thesis => (
+                    range_policy(prev.range, range, self.cfg.range_threshold),
+                    light_policy(prev.light, light, self.cfg.light_deadband),
+                ),
+                CriticMode::Robust => self.robust_policies(&prev, &mut next),
+            };
+            Some(Reinforcement {
+                touch: touch_policy(prev.contact, contact),
+                range: range_signal,
+                light: light_signal,
+            })
+        };
+        next.selected = Reinforcement::selected(verdict.as_ref());
+        self.memory = next;
         verdict
+    }
+
+    /// [`CriticMode::Robust`]'s range and light verdicts on the move from `prev` to
+    /// `next` (whose readings are the new ones); updates `next`'s tracks and count.
+    fn robust_policies(&self, prev: &Memory, next: &mut Memory) -> (Signal, Signal) {
+        let cfg = &self.cfg.robust;
+        next.samples = prev.samples.saturating_add(1).min(MAX_SAMPLES);
+        // Warm-up: a plain mean of the changes seen until it is as slow as `noise_rate`.
+        // `samples` ≥ 1 here, so the division is by at least 1 (and exact).
+        let rate = cfg.noise_rate.max(1.0 / f32::from(next.samples));
+        let floor = cfg.noise_floor;
+        let range = match (prev.range, next.range) {
+            (Some(b), Some(n)) => {
+                let before = prev.range_track.slow;
+                let verdict = next.range_track.step(b, n, rate, &self.range_params, floor);
+                // The zone test on the filtered readings: noise near the threshold does
+                // not switch the policy on and off.
+                let threshold = self.cfg.range_threshold;
+                if before >= threshold && next.range_track.fast >= threshold {
+                    Signal::Neutral
+                } else {
+                    verdict
+                }
+            }
+            _ => Signal::Neutral,
+        };
+        let light = match (prev.light, next.light) {
+            (Some(b), Some(n)) => next.light_track.step(b, n, rate, &self.light_params, floor),
+            _ => Signal::Neutral,
+        };
+        (range, light)
     }
 
     /// [`Critic::judge`], and the verdict merged into the one signal of the configured
@@ -395,12 +623,14 @@ pub fn light_policy(before: Option<f32>, now: Option<f32>, deadband: f32) -> Sig
     }
 }
 
-/// Checkpoint: 3 words — flags (bit 0 valid, 1 contact, 2 has range, 3 has light,
+/// Checkpoint: 10 words — flags (bit 0 valid, 1 contact, 2 has range, 3 has light,
 /// bits 4–5 the selected policy's index 0..=2), the combined range and light readings
-/// (0.0 when absent). The configuration is not
-/// state: it comes with the `Hello` of the run.
+/// (0.0 when absent); then [`CriticMode::Robust`]'s state (all 0 under
+/// [`CriticMode::Thesis`]): the range reading's fast and slow filtered values and
+/// noise estimate, the light reading's, and the sample count. The configuration is not state: it comes
+/// with the `Hello` of the run.
 impl Persist for Critic {
-    const WORDS: u32 = 3;
+    const WORDS: u32 = 10;
 
     fn save(&self, s: &mut Saver<'_>) {
         let m = &self.memory;
@@ -412,6 +642,12 @@ impl Persist for Critic {
         s.u32(flags);
         s.f32(m.range.unwrap_or(0.0));
         s.f32(m.light.unwrap_or(0.0));
+        for t in [&m.range_track, &m.light_track] {
+            s.f32(t.fast);
+            s.f32(t.slow);
+            s.f32(t.noise);
+        }
+        s.u32(u32::from(m.samples));
     }
 
     fn load(&mut self, l: &mut Loader<'_>) {
@@ -425,17 +661,24 @@ impl Persist for Critic {
         l.u32_at_most(&mut flags, 0x2F);
         let mut range = m.range.unwrap_or(0.0);
         let mut light = m.light.unwrap_or(0.0);
-        // Combined readings: `Sum` of up to MAX_RANGE values in [0, 1].
-        l.f32_in(
-            &mut range,
-            0.0,
-            f32::from(const { count_u8(protocol::MAX_RANGE) }),
-        );
-        l.f32_in(
-            &mut light,
-            0.0,
-            f32::from(const { count_u8(protocol::MAX_LIGHT) }),
-        );
+        // Combined readings: `Sum` of up to MAX_RANGE values in [0, 1]. Filtered values
+        // lie between readings, noise estimates between differences of readings: the
+        // same bounds.
+        let range_max = f32::from(const { count_u8(protocol::MAX_RANGE) });
+        let light_max = f32::from(const { count_u8(protocol::MAX_LIGHT) });
+        l.f32_in(&mut range, 0.0, range_max);
+        l.f32_in(&mut light, 0.0, light_max);
+        for (t, max) in [
+            (&mut m.range_track, range_max),
+            (&mut m.light_track, light_max),
+        ] {
+            l.f32_in(&mut t.fast, 0.0, max);
+            l.f32_in(&mut t.slow, 0.0, max);
+            l.f32_in(&mut t.noise, 0.0, max);
+        }
+        let mut samples = u32::from(m.samples);
+        l.u32_at_most(&mut samples, u32::from(MAX_SAMPLES));
+        m.samples = u16::try_from(samples).unwrap_or(MAX_SAMPLES);
         m.valid = flags & 1 != 0;
         m.contact = flags & 2 != 0;
         m.range = (flags & 4 != 0).then_some(range);
@@ -646,7 +889,7 @@ mod tests {
     fn memory_checkpoint_round_trip_continues_identically() {
         let mut a = critic();
         a.judge(&frame([true, false, false, false], [0.1; 4], [0.4; 4]));
-        let mut words = [0u32; 3];
+        let mut words = [0u32; 10];
         read_words(&a, 0, &mut words);
         let mut b = critic();
         write_words(&mut b, 0, &words).unwrap();
@@ -655,7 +898,7 @@ mod tests {
         assert_eq!(a.judge(&next), b.judge(&next));
         // Bits 4–5 = 3 name no policy.
         assert_eq!(
-            write_words(&mut b, 0, &[0x30, 0, 0]),
+            write_words(&mut b, 0, &[0x30, 0, 0, 0, 0, 0, 0, 0, 0, 0]),
             Err(crate::controllers::state::StateError::InvalidWord { index: 0 })
         );
     }
@@ -700,7 +943,7 @@ mod tests {
             Signal::Reward
         );
         // The selection survives a checkpoint.
-        let mut words = [0u32; 3];
+        let mut words = [0u32; 10];
         read_words(&c, 0, &mut words);
         let mut d = Critic::new(&cfg).unwrap();
         write_words(&mut d, 0, &words).unwrap();
@@ -708,5 +951,219 @@ mod tests {
         // Reset forgets it.
         c.reset();
         assert_eq!(c, Critic::new(&cfg).unwrap());
+    }
+
+    /// Deterministic, roughly Gaussian noise (sum of 12 uniforms − 6), σ ≈ 1.
+    struct Noise(u64);
+
+    impl Noise {
+        fn next(&mut self) -> f32 {
+            let mut acc = 0.0f32;
+            for _ in 0..12 {
+                self.0 ^= self.0 << 13;
+                self.0 ^= self.0 >> 7;
+                self.0 ^= self.0 << 17;
+                acc += (self.0 >> 40) as f32 / (1u64 << 24) as f32;
+            }
+            acc - 6.0
+        }
+    }
+
+    fn robust() -> CriticConfig {
+        CriticConfig {
+            mode: CriticMode::Robust,
+            ..CriticConfig::default()
+        }
+    }
+
+    /// Light readings `level(t) + σ·noise` (clamped to [0, 1]) for `ticks` ticks, on
+    /// all four light sensors: the counts of (punish, neutral, reward) light verdicts.
+    fn light_verdicts(
+        cfg: &CriticConfig,
+        ticks: usize,
+        sigma: f32,
+        level: impl Fn(usize) -> f32,
+    ) -> (usize, usize, usize) {
+        let mut c = Critic::new(cfg).unwrap();
+        let mut noise = Noise(0x9e37_79b9_7f4a_7c15);
+        let mut counts = (0, 0, 0);
+        for t in 0..ticks {
+            let mut light = [0.0f32; 4];
+            for x in light.iter_mut() {
+                *x = (level(t) + sigma * noise.next()).clamp(0.0, 1.0);
+            }
+            match c.judge(&frame(FREE, FAR, light)).map(|r| r.light) {
+                Some(Signal::Punish) => counts.0 += 1,
+                Some(Signal::Neutral) => counts.1 += 1,
+                Some(Signal::Reward) => counts.2 += 1,
+                None => {}
+            }
+        }
+        counts
+    }
+
+    #[test]
+    fn robust_critic_is_near_neutral_on_noise_alone() {
+        // Far from a light: a constant 0.04 under σ 0.02 (the case of issue 14, where
+        // the thesis critic punishes about half the ticks).
+        let (p, n, r) = light_verdicts(&robust(), 5000, 0.02, |_| 0.04);
+        let thesis = light_verdicts(&CriticConfig::default(), 5000, 0.02, |_| 0.04);
+        assert!(thesis.0 > 2000 && thesis.2 > 2000, "thesis: {thesis:?}");
+        // Non-neutral at most as often as noise exceeds k = 1 standard deviation
+        // (32 % for a Gaussian), with slack for the estimate; balanced.
+        assert!(p + r < 5000 * 2 / 5, "{p} punish, {n} neutral, {r} reward");
+        assert!(
+            p.abs_diff(r) < 5000 / 20,
+            "unbalanced: {p} punish, {r} reward"
+        );
+        // With k = 2 the noise is almost always within the deadband.
+        let mut cfg = robust();
+        cfg.robust.light_k = 2.0;
+        let (p, n, r) = light_verdicts(&cfg, 5000, 0.02, |_| 0.04);
+        assert!(p + r < 5000 / 10, "{p} punish, {n} neutral, {r} reward");
+    }
+
+    #[test]
+    fn robust_critic_rewards_a_real_approach_to_a_light() {
+        // Inverse-square light (K = 400) while the robot closes in one unit per tick
+        // from 60 to 22 units, under σ 0.005: the change per tick (0.0037 at 60
+        // units, 0.07 at 22) against a tick-to-tick noise of 0.007.
+        let level = |t: usize| 400.0 / (60.0 - t as f32).powi(2);
+        let (p, _, r) = light_verdicts(&robust(), 38, 0.005, level);
+        assert!(r > 3 * p && r >= 15, "{p} punish, {r} reward");
+        // And moving away is punished.
+        let away = |t: usize| 400.0 / (22.0 + t as f32).powi(2);
+        let (p, _, r) = light_verdicts(&robust(), 38, 0.005, away);
+        assert!(p > 3 * r && p >= 15, "{p} punish, {r} reward");
+    }
+
+    #[test]
+    fn robust_range_defaults_judge_like_the_thesis() {
+        // range_fast = range_slow = 1, range_k = 0: the thesis' range policy.
+        let mut a = critic();
+        let mut b = Critic::new(&robust()).unwrap();
+        let mut noise = Noise(7);
+        for _ in 0..2000 {
+            let mut range = [0.0f32; 4];
+            for x in range.iter_mut() {
+                *x = (0.2 + 0.05 * noise.next()).clamp(0.0, 1.0);
+            }
+            let f = frame(FREE, range, [0.1; 4]);
+            let (ra, rb) = (a.judge(&f), b.judge(&f));
+            assert_eq!(ra.map(|r| r.range), rb.map(|r| r.range));
+        }
+    }
+
+    #[test]
+    fn robust_state_checkpoint_round_trip_continues_identically() {
+        let cfg = robust();
+        let mut a = Critic::new(&cfg).unwrap();
+        let mut noise = Noise(3);
+        let next = |noise: &mut Noise| {
+            let mut light = [0.0f32; 4];
+            let mut range = [0.0f32; 4];
+            for (l, r) in light.iter_mut().zip(range.iter_mut()) {
+                *l = (0.3 + 0.05 * noise.next()).clamp(0.0, 1.0);
+                *r = (0.2 + 0.05 * noise.next()).clamp(0.0, 1.0);
+            }
+            frame(FREE, range, light)
+        };
+        for _ in 0..300 {
+            a.judge(&next(&mut noise));
+        }
+        assert!(a.memory.light_track.noise > 0.0 && a.memory.samples == 299);
+        let mut words = [0u32; 10];
+        read_words(&a, 0, &mut words);
+        let mut b = Critic::new(&cfg).unwrap();
+        write_words(&mut b, 0, &words).unwrap();
+        assert_eq!(a, b);
+        for _ in 0..300 {
+            let f = next(&mut noise);
+            assert_eq!(a.judge(&f), b.judge(&f));
+        }
+        assert_eq!(a, b);
+        // A noise estimate outside what readings in [0, 1] can give is refused.
+        words[9] = u32::from(MAX_SAMPLES) + 1;
+        assert!(write_words(&mut b, 0, &words).is_err());
+        words[9] = 0;
+        words[8] = (-1.0f32).to_bits();
+        assert!(write_words(&mut b, 0, &words).is_err());
+    }
+
+    #[test]
+    fn robust_critic_stays_finite_on_extreme_inputs() {
+        let mut cfg = robust();
+        cfg.light_combine = Combine::Sum;
+        cfg.range_combine = Combine::Sum;
+        for (fast, slow, k) in [
+            (1.0, 1.0, 100.0),
+            (f32::MIN_POSITIVE, 1.0, 0.0),
+            (1.0, 1e-30, 100.0),
+        ] {
+            cfg.robust = RobustCritic {
+                light_fast: fast,
+                light_slow: slow,
+                light_k: k,
+                range_fast: slow,
+                range_slow: fast,
+                range_k: k,
+                noise_rate: 1.0,
+                noise_floor: 1.0,
+            };
+            let mut c = Critic::new(&cfg).unwrap();
+            for t in 0..1000 {
+                let x = if t % 3 == 0 { 1.0 } else { 0.0 };
+                c.judge(&frame([t % 2 == 0; 4], [x; 4], [1.0 - x; 4]));
+                for tr in [c.memory.range_track, c.memory.light_track] {
+                    assert!(tr.fast.is_finite() && tr.slow.is_finite() && tr.noise.is_finite());
+                }
+                // The state always checkpoints into words the loader accepts.
+                let mut words = [0u32; 10];
+                read_words(&c, 0, &mut words);
+                let mut d = Critic::new(&cfg).unwrap();
+                write_words(&mut d, 0, &words).unwrap();
+            }
+        }
+        assert!(noise_variance_ratio(1.0, 1.0) == 2.0);
+        assert!((noise_variance_ratio(1.0, 1e-6) - 1.0).abs() < 1e-3);
+        assert!(noise_variance_ratio(f32::MIN_POSITIVE, f32::MIN_POSITIVE).is_finite());
+    }
+
+    #[test]
+    fn bad_robust_config_is_refused_with_its_name() {
+        let mut cfg = robust();
+        cfg.robust.light_slow = 0.0;
+        assert_eq!(
+            Critic::new(&cfg),
+            Err(CriticConfigError::Filter("light_slow", 0.0))
+        );
+        let mut cfg = robust();
+        cfg.robust.range_fast = 1.5;
+        assert_eq!(
+            Critic::new(&cfg),
+            Err(CriticConfigError::Filter("range_fast", 1.5))
+        );
+        let mut cfg = robust();
+        cfg.robust.range_k = f32::INFINITY;
+        assert!(matches!(
+            Critic::new(&cfg),
+            Err(CriticConfigError::NoiseK("range_k", _))
+        ));
+        let mut cfg = robust();
+        cfg.robust.noise_rate = f32::NAN;
+        assert!(matches!(
+            Critic::new(&cfg),
+            Err(CriticConfigError::NoiseRate(_))
+        ));
+        let mut cfg = robust();
+        cfg.robust.noise_floor = -0.001;
+        assert_eq!(
+            Critic::new(&cfg),
+            Err(CriticConfigError::NoiseFloor(-0.001))
+        );
+        // The thesis critic validates the robust parameters too: a Hello is refused
+        // whatever its mode.
+        cfg.mode = CriticMode::Thesis;
+        assert!(Critic::new(&cfg).is_err());
     }
 }

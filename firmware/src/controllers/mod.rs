@@ -116,11 +116,28 @@ impl ConfigError {
     /// unavailable kind is [`FaultCode::WrongController`] with the refused kind's wire
     /// index; an unusable value is [`FaultCode::Unsupported`] with a detail naming the
     /// field: 1 critic range_threshold, 2 critic light_deadband, 3 eta_reward,
-    /// 4 eta_punish, 5 init_weight, 6 momentum, 7 gamma.
+    /// 4 eta_punish, 5 init_weight, 6 momentum, 7 gamma; critic robust: 8 light_fast,
+    /// 9 light_slow, 10 light_k, 11 range_fast, 12 range_slow, 13 range_k,
+    /// 14 noise_rate, 15 noise_floor.
     pub fn fault(&self) -> (FaultCode, u32) {
         let detail = match self {
             ConfigError::Critic(CriticConfigError::RangeThreshold(_)) => 1,
             ConfigError::Critic(CriticConfigError::LightDeadband(_)) => 2,
+            ConfigError::Critic(CriticConfigError::Filter(name, _)) => match *name {
+                "light_fast" => 8,
+                "light_slow" => 9,
+                "range_fast" => 11,
+                _ => 12,
+            },
+            ConfigError::Critic(CriticConfigError::NoiseK(name, _)) => {
+                if *name == "light_k" {
+                    10
+                } else {
+                    13
+                }
+            }
+            ConfigError::Critic(CriticConfigError::NoiseRate(_)) => 14,
+            ConfigError::Critic(CriticConfigError::NoiseFloor(_)) => 15,
             ConfigError::EtaReward(_) => 3,
             ConfigError::EtaPunish(_) => 4,
             ConfigError::InitWeight(_) => 5,
@@ -375,6 +392,14 @@ pub fn fingerprint(kind: ControllerKind, cfg: &ControllerConfig) -> u32 {
         cfg.gamma,
         cfg.critic.range_threshold,
         cfg.critic.light_deadband,
+        cfg.critic.robust.light_fast,
+        cfg.critic.robust.light_slow,
+        cfg.critic.robust.light_k,
+        cfg.critic.robust.range_fast,
+        cfg.critic.robust.range_slow,
+        cfg.critic.robust.range_k,
+        cfg.critic.robust.noise_rate,
+        cfg.critic.robust.noise_floor,
     ] {
         c.update_word(x.to_bits());
     }
@@ -386,6 +411,7 @@ pub fn fingerprint(kind: ControllerKind, cfg: &ControllerConfig) -> u32 {
         cfg.critic.light_combine.index(),
         cfg.critic.range_combine.index(),
         cfg.critic.merge.index(),
+        cfg.critic.mode.index(),
     ]);
     c.finish()
 }
@@ -467,6 +493,12 @@ mod tests {
         assert_ne!(f0, fingerprint(ControllerKind::CrillMlp, &c));
         let mut c = base;
         c.critic.merge = protocol::SignalMerge::Sum;
+        assert_ne!(f0, fingerprint(ControllerKind::CrillMlp, &c));
+        let mut c = base;
+        c.critic.mode = protocol::CriticMode::Robust;
+        assert_ne!(f0, fingerprint(ControllerKind::CrillMlp, &c));
+        let mut c = base;
+        c.critic.robust.light_k = 2.0;
         assert_ne!(f0, fingerprint(ControllerKind::CrillMlp, &c));
     }
 }

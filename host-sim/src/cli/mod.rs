@@ -142,7 +142,10 @@ pub struct ExperimentArgs {
     pub checkpoint_every: Option<u32>,
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
     /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
-    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge).
+    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge,
+    /// critic = thesis|robust, and the robust critic's critic_light_fast,
+    /// critic_light_slow, critic_light_k, critic_range_fast, critic_range_slow,
+    /// critic_range_k, critic_noise_rate, critic_noise_floor; docs/CONTROLLERS.md §3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// No progress bar.

@@ -469,7 +469,11 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// Keys: `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
-/// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`).
+/// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`), `critic`
+/// (`thesis` | `robust`, docs/CONTROLLERS.md §3) and the robust critic's
+/// `critic_light_fast`, `critic_light_slow`, `critic_range_fast`, `critic_range_slow`,
+/// `critic_noise_rate` (numbers in `(0, 1]`), `critic_light_k`, `critic_range_k`
+/// (`[0, 100]`) and `critic_noise_floor` (`[0, 1]`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ConfigOverrides {
     /// `KEY=VALUE` pairs, validated, in the order given.
@@ -533,13 +537,26 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "light_combine" => cfg.critic.light_combine = named(k, v, &protocol::Combine::NAMES)?,
         "range_combine" => cfg.critic.range_combine = named(k, v, &protocol::Combine::NAMES)?,
         "signal_merge" => cfg.critic.merge = named(k, v, &protocol::SignalMerge::NAMES)?,
+        "critic" => cfg.critic.mode = named(k, v, &protocol::CriticMode::NAMES)?,
+        "critic_light_fast" => cfg.critic.robust.light_fast = num()?,
+        "critic_light_slow" => cfg.critic.robust.light_slow = num()?,
+        "critic_light_k" => cfg.critic.robust.light_k = num()?,
+        "critic_range_fast" => cfg.critic.robust.range_fast = num()?,
+        "critic_range_slow" => cfg.critic.robust.range_slow = num()?,
+        "critic_range_k" => cfg.critic.robust.range_k = num()?,
+        "critic_noise_rate" => cfg.critic.robust.noise_rate = num()?,
+        "critic_noise_floor" => cfg.critic.robust.noise_floor = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
                  module_training, gate_rule, range_threshold, light_deadband, light_combine, \
-                 range_combine, signal_merge)"
+                 range_combine, signal_merge, critic, critic_light_fast, critic_light_slow, \
+                 critic_light_k, critic_range_fast, critic_range_slow, critic_range_k, \
+                 critic_noise_rate, critic_noise_floor)"
             ));
         }
     }
+    // A value the board would refuse is refused here, with its key.
+    firmware::critic::Critic::new(&cfg.critic).map_err(|e| format!("--set {k}={v}: {e}"))?;
     Ok(())
 }
