@@ -15,6 +15,14 @@
 //!   sensor facing the light). *Reward* if it rose by more than `light_deadband`,
 //!   *punish* if it fell by more than `light_deadband`, else *neutral*.
 //!
+//! That is [`CriticMode::Thesis`] (the default). [`CriticMode::Robust`], for noisy
+//! sensors, judges range and light instead by `δ = F_t − S_{t−1}`, a fast-filtered
+//! reading against a slow-filtered past one, neutral within `k` standard deviations of
+//! what `δ` is under noise alone; the noise is estimated on-line as the running mean
+//! absolute tick-to-tick change of the raw reading ([`RobustCritic`],
+//! [`noise_variance_ratio`]; docs/CONTROLLERS.md §3a). Its filters, noise estimates and
+//! sample count are part of the checkpoint.
+//!
 //! A type with no sensors in the frame is always neutral. On the first frame after
 //! (re-)initialisation there is no memory: [`Critic::judge`] returns `None`.
 //!
