@@ -30,9 +30,9 @@ const GOLDEN: [(&str, &str); 10] = [
     (
         "hello",
         "00 01 cd 8c e2 e9 03 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 00 00 00 00 \
-         cd cc cc 3d 00 01 01 00 9a 99 99 3e 00 01 00 00 80 3e 00 00 00 00 00 01 00 00 \
-         00 3f 00 00 00 3e 00 00 00 40 00 00 80 3f 00 00 80 3e 00 00 c0 3f 00 00 00 3d \
-         6f 12 83 3a 2a",
+         cd cc cc 3d 00 01 01 00 9a 99 99 3e 00 01 00 00 80 3e 00 00 00 00 00 00 00 00 \
+         80 3f 00 00 80 3e 00 00 80 3f 00 00 80 3f 00 00 80 3f 00 00 00 00 00 00 80 3c \
+         00 00 00 00 2a",
     ),
     ("hello_ack", "01 01 cd 8c e2 e9 03 01 ac 02 0a"),
     (
@@ -63,9 +63,9 @@ const GOLDEN_COBS: [(&str, &str); 3] = [
     (
         "hello",
         "01 16 01 cd 8c e2 e9 03 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 \
-         05 cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 02 01 01 \
-         01 02 3f 01 01 02 3e 01 01 02 40 01 03 80 3f 01 03 80 3e 01 03 c0 3f 01 01 0b \
-         3d 6f 12 83 3a 2a d0 47 6f 86 00",
+         05 cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 01 01 01 \
+         03 80 3f 01 03 80 3e 01 03 80 3f 01 03 80 3f 01 03 80 3f 01 01 01 01 01 03 80 \
+         3c 01 01 01 06 2a a0 cf 7f df 00",
     ),
     (
         "sensor",
@@ -77,7 +77,7 @@ const GOLDEN_COBS: [(&str, &str); 3] = [
 
 /// The CRC-32 of the postcard bytes of the `GOLDEN_COBS` messages (zlib's `crc32`).
 const GOLDEN_CRC: [(&str, u32); 3] = [
-    ("hello", 0x866f_47d0),
+    ("hello", 0xdf7f_cfa0),
     ("sensor", 0x5345_be8c),
     ("shutdown", 0xdcd9_67bf),
 ];
