@@ -41,7 +41,11 @@ impl NoiseArgs {
 /// # Errors
 /// A bad `--set`.
 pub fn settings(args: &ExperimentArgs) -> Result<NoiseSettings, ExperimentError> {
-    if args.set.iter().any(|kv| kv.trim_start().starts_with("critic=")) {
+    if args
+        .set
+        .iter()
+        .any(|kv| kv.trim_start().starts_with("critic="))
+    {
         return Err(ExperimentError::Usage(
             "--set critic=…: the noise study sets the critic itself; use --critics".into(),
         ));
