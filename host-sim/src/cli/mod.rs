@@ -101,7 +101,8 @@ pub fn main() -> ExitCode {
 /// `host-sim experiment NAME [options]`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ExperimentArgs {
-    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation),
+    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation), noise
+    /// (the sensor-model sweep, docs/EXPERIMENTS.md),
     /// delayed-1 / delayed-2 (ch. 9, see docs/DELAYED.md).
     #[arg(value_parser = clap::builder::PossibleValuesParser::new(
         crate::experiments::NAMES
