@@ -665,9 +665,9 @@ pub fn chart_data(r: &NoiseReport, completion: bool) -> crate::plots::curves::Cu
     }
     let xmax = r.levels.iter().map(|l| l.sigma).fold(0.0, f64::max);
     let (title, y_label) = if completion {
-        ("runs completed against sensor noise σ", "completed (%)")
+        ("runs completed against sensor noise sigma", "completed (%)")
     } else {
-        ("mean ticks / optimum against sensor noise σ", "× optimum")
+        ("mean ticks / optimum against sensor noise sigma", "x optimum")
     };
     crate::plots::curves::Curves {
         title: format!("{}: {title}", r.world),
@@ -675,7 +675,7 @@ pub fn chart_data(r: &NoiseReport, completion: bool) -> crate::plots::curves::Cu
             "seed {}, {} runs per point; dashed = from the clean world (no sensor model)",
             r.seed, r.runs_per_variant
         ),
-        x_label: "σ (light and range)".into(),
+        x_label: "sigma (light and range)".into(),
         y_label: y_label.into(),
         x: (0.0, if xmax > 0.0 { xmax } else { 1.0 }),
         y: (0.0, if completion { 100.0 } else { ymax * 1.05 }),
