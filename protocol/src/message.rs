@@ -364,10 +364,15 @@ pub struct CriticConfig {
     pub light_deadband: f32,
     /// How the three signals become one for single-signal learners (ME, MERGe, …).
     pub merge: SignalMerge,
+    /// How the range and light policies judge a move: the thesis' tick-to-tick
+    /// comparison or the noise-robust one.
+    pub mode: CriticMode,
+    /// The parameters of [`CriticMode::Robust`] (ignored by [`CriticMode::Thesis`]).
+    pub robust: RobustCritic,
 }
 
 impl Default for CriticConfig {
-    /// `{ Max, Min, 0.25, 0.0, Selector }`.
+    /// `{ Max, Min, 0.25, 0.0, Selector, Thesis, RobustCritic::default() }`.
     fn default() -> Self {
         CriticConfig {
             light_combine: Combine::Max,
@@ -375,6 +380,70 @@ impl Default for CriticConfig {
             range_threshold: 0.25,
             light_deadband: 0.0,
             merge: SignalMerge::Selector,
+            mode: CriticMode::Thesis,
+            robust: RobustCritic::default(),
+        }
+    }
+}
+
+named_enum! {
+    /// How the range and light policies judge a move. Default: [`CriticMode::Thesis`].
+    #[derive(Default)]
+    pub enum CriticMode {
+        /// Thesis 6.2.2: the sign of the change of the combined reading from the
+        /// previous tick to this one (`light_deadband` for light).
+        #[default]
+        Thesis => "thesis",
+        /// A filtered reading against a more slowly filtered past one, neutral within
+        /// a deadband of `k` times the noise of that difference, estimated on-line
+        /// (see [`RobustCritic`]).
+        Robust => "robust",
+    }
+}
+
+/// The parameters of [`CriticMode::Robust`] (docs/CONTROLLERS.md §3). Each of the
+/// range and light policies keeps two exponential low-pass filters of its combined
+/// reading — a fast one ("now") and a slow one ("the past") — and judges a move by
+/// `fast_t − slow_{t−1}`: neutral within `k` standard deviations of what that difference
+/// is under noise alone, estimated on-line from the readings themselves.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+pub struct RobustCritic {
+    /// Light: weight α of the newest reading in the fast filter, in `(0, 1]`
+    /// (1 = the raw reading).
+    pub light_fast: f32,
+    /// Light: weight α of the newest reading in the slow filter, in `(0, 1]`
+    /// (1 = the previous raw reading: with `light_fast` 1 the thesis' difference).
+    pub light_slow: f32,
+    /// Light: a difference within `light_k` noise standard deviations is neutral;
+    /// in `[0, 100]`.
+    pub light_k: f32,
+    /// Range: as `light_fast`.
+    pub range_fast: f32,
+    /// Range: as `light_slow`.
+    pub range_slow: f32,
+    /// Range: as `light_k`.
+    pub range_k: f32,
+    /// Rate β of the on-line noise estimate (a running mean of the absolute
+    /// tick-to-tick change of the raw reading), in `(0, 1]`; it is the plain mean of
+    /// the changes seen until there are `1/β` of them.
+    pub noise_rate: f32,
+    /// The deadband is never below this (e.g. one ADC step), in `[0, 1]`.
+    pub noise_floor: f32,
+}
+
+impl Default for RobustCritic {
+    /// `{ light 1.0 / 0.25 / 1.0, range 1.0 / 1.0 / 0.0, noise_rate 1/64, floor 0 }`
+    /// (docs/CONTROLLERS.md §3 gives the measurements).
+    fn default() -> Self {
+        RobustCritic {
+            light_fast: 1.0,
+            light_slow: 0.25,
+            light_k: 1.0,
+            range_fast: 1.0,
+            range_slow: 1.0,
+            range_k: 0.0,
+            noise_rate: 0.015_625,
+            noise_floor: 0.0,
         }
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod delayed;
 pub mod experiment;
+pub mod noise;
 pub mod runs;
 
 use clap::{Parser, Subcommand};
@@ -61,7 +62,7 @@ pub enum Command {
     Render(crate::render::RenderArgs),
     /// What every firmware controller holds in RAM (`--json -` for JSON).
     Footprint(crate::footprint::FootprintArgs),
-    /// Run a study: `experiment crill|merge|meeden [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
+    /// Run a study: `experiment crill|merge|meeden|noise|delayed-1|delayed-2 [--runs N --seed S --jobs J --shard i/n --out DIR --json FILE …]`.
     Experiment(Box<ExperimentArgs>),
     /// Join shard reports of one experiment (crill, merge, meeden, delayed-1/2) into one
     /// report.
@@ -176,10 +177,15 @@ fn watcher_wait(cli: &Cli) -> Result<(), String> {
 /// `host-sim experiment NAME [options]`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ExperimentArgs {
-    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation),
+    /// Which study: crill (table 2), merge (table 6), meeden (1-D validation), noise
+    /// (the sensor-model sweep, docs/EXPERIMENTS.md),
     /// delayed-1 / delayed-2 (ch. 9, see docs/DELAYED.md).
     #[arg(value_parser = clap::builder::PossibleValuesParser::new(
-        crate::experiments::NAMES.iter().chain(delayed::NAMES.iter()).copied()
+        crate::experiments::NAMES
+            .iter()
+            .chain(delayed::NAMES.iter())
+            .chain(std::iter::once(&crate::experiments::noise::NAME))
+            .copied()
     ))]
     pub name: String,
     /// Runs per variant (1 to 100,000; every bound: docs/EXPERIMENTS.md "Bounds").
@@ -224,7 +230,10 @@ pub struct ExperimentArgs {
     pub checkpoint_every: Option<u32>,
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
     /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
-    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge).
+    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge,
+    /// critic = thesis|robust, and the robust critic's critic_light_fast,
+    /// critic_light_slow, critic_light_k, critic_range_fast, critic_range_slow,
+    /// critic_range_k, critic_noise_rate, critic_noise_floor; docs/CONTROLLERS.md §3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// No progress bar.
@@ -238,6 +247,9 @@ pub struct ExperimentArgs {
     /// Options of delayed-1 / delayed-2.
     #[command(flatten)]
     pub delayed: delayed::DelayedArgs,
+    /// Options of noise.
+    #[command(flatten)]
+    pub noise: noise::NoiseArgs,
 }
 
 /// `host-sim merge-results A.json B.json … [--out DIR] [--json FILE]`.
@@ -257,6 +269,15 @@ pub struct MergeArgs {
 
 /// Runs `host-sim experiment`: a delayed-response study or one of the thesis' others.
 fn run_experiment(args: &ExperimentArgs) -> Result<(), crate::experiments::ExperimentError> {
+    if args.name == crate::experiments::noise::NAME {
+        return noise::run_cli(args);
+    }
+    if args.noise.any() {
+        return Err(crate::experiments::ExperimentError::Usage(format!(
+            "--levels, --bits, --gain and --critics belong to `experiment noise`, not `{}`",
+            args.name
+        )));
+    }
     if delayed::is_delayed(&args.name) {
         return delayed::run_experiment(args)
             .map_err(|e| crate::experiments::ExperimentError::Usage(e.to_string()));

@@ -28,6 +28,7 @@ pub mod crill;
 pub mod laps;
 pub mod meeden;
 pub mod merge;
+pub mod noise;
 
 use std::path::Path;
 
@@ -377,6 +378,23 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
     }
     laps::check(exp, s.laps)?;
     let (world, tick_limit) = resolve_world(exp, s.world.as_deref(), s.tick_limit)?;
+    run_in_world(exp, s, &world, tick_limit)
+}
+
+/// [`run`] in a world already resolved (e.g. a copy with sensor models) with its tick
+/// limit; `s.world` is not read.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_in_world(
+    exp: &Experiment,
+    s: &Settings,
+    world: &World,
+    tick_limit: u32,
+) -> Result<Report, ExperimentError> {
+    if s.runs == 0 {
+        return Err(ExperimentError::Usage("--runs must be at least 1".into()));
+    }
     let variants: Vec<Variant> = select_variants(exp, s.variants.as_deref())?
         .into_iter()
         .map(|v| {
@@ -407,7 +425,7 @@ pub fn run(exp: &Experiment, s: &Settings) -> Result<Report, ExperimentError> {
         unit: "runs",
     };
     let records = par_map(&jobs, s.jobs, progress, |&(v, r)| {
-        run_record(exp, &world, variants[v], s, &opts, optima.as_ref(), r)
+        run_record(exp, world, variants[v], s, &opts, optima.as_ref(), r)
     })?;
     let mut per_variant: Vec<Vec<RunRecord>> = vec![Vec::new(); variants.len()];
     for (&(v, _), rec) in jobs.iter().zip(records) {
@@ -585,7 +603,11 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// Keys: `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
-/// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`).
+/// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`), `critic`
+/// (`thesis` | `robust`, docs/CONTROLLERS.md §3) and the robust critic's
+/// `critic_light_fast`, `critic_light_slow`, `critic_range_fast`, `critic_range_slow`,
+/// `critic_noise_rate` (numbers in `(0, 1]`), `critic_light_k`, `critic_range_k`
+/// (`[0, 100]`) and `critic_noise_floor` (`[0, 1]`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ConfigOverrides {
     /// `KEY=VALUE` pairs, validated, in the order given.
@@ -649,13 +671,26 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "light_combine" => cfg.critic.light_combine = named(k, v, &protocol::Combine::NAMES)?,
         "range_combine" => cfg.critic.range_combine = named(k, v, &protocol::Combine::NAMES)?,
         "signal_merge" => cfg.critic.merge = named(k, v, &protocol::SignalMerge::NAMES)?,
+        "critic" => cfg.critic.mode = named(k, v, &protocol::CriticMode::NAMES)?,
+        "critic_light_fast" => cfg.critic.robust.light_fast = num()?,
+        "critic_light_slow" => cfg.critic.robust.light_slow = num()?,
+        "critic_light_k" => cfg.critic.robust.light_k = num()?,
+        "critic_range_fast" => cfg.critic.robust.range_fast = num()?,
+        "critic_range_slow" => cfg.critic.robust.range_slow = num()?,
+        "critic_range_k" => cfg.critic.robust.range_k = num()?,
+        "critic_noise_rate" => cfg.critic.robust.noise_rate = num()?,
+        "critic_noise_floor" => cfg.critic.robust.noise_floor = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
                  module_training, gate_rule, range_threshold, light_deadband, light_combine, \
-                 range_combine, signal_merge)"
+                 range_combine, signal_merge, critic, critic_light_fast, critic_light_slow, \
+                 critic_light_k, critic_range_fast, critic_range_slow, critic_range_k, \
+                 critic_noise_rate, critic_noise_floor)"
             ));
         }
     }
+    // A value the board would refuse is refused here, with its key.
+    firmware::critic::Critic::new(&cfg.critic).map_err(|e| format!("--set {k}={v}: {e}"))?;
     Ok(())
 }

@@ -53,6 +53,17 @@ pub fn golden_config() -> ControllerConfig {
             range_threshold: 0.25,
             light_deadband: 0.0,
             merge: SignalMerge::Priority,
+            mode: CriticMode::Thesis,
+            robust: RobustCritic {
+                light_fast: 1.0,
+                light_slow: 0.25,
+                light_k: 1.0,
+                range_fast: 1.0,
+                range_slow: 1.0,
+                range_k: 0.0,
+                noise_rate: 0.015_625,
+                noise_floor: 0.0,
+            },
         },
     }
 }
@@ -132,6 +143,17 @@ pub fn largest_messages() -> Vec<Message> {
             range_threshold: f32::MAX,
             light_deadband: f32::MIN,
             merge: SignalMerge::Sum,
+            mode: CriticMode::Robust,
+            robust: RobustCritic {
+                light_fast: f32::MAX,
+                light_slow: f32::MAX,
+                light_k: f32::MAX,
+                range_fast: f32::MAX,
+                range_slow: f32::MAX,
+                range_k: f32::MAX,
+                noise_rate: f32::MAX,
+                noise_floor: f32::MAX,
+            },
         },
         ..ControllerConfig::default()
     };
@@ -241,14 +263,30 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
         f.clone(),
         f.clone(),
         pick(&SignalMerge::ALL),
+        pick(&CriticMode::ALL),
+        (f.clone(), f.clone(), f.clone(), f.clone()),
+        (f.clone(), f.clone(), f.clone(), f.clone()),
     )
-        .prop_map(|(lc, rc, rt, ld, m)| CriticConfig {
-            light_combine: lc,
-            range_combine: rc,
-            range_threshold: rt,
-            light_deadband: ld,
-            merge: m,
-        });
+        .prop_map(
+            |(lc, rc, rt, ld, m, mode, (lf, ls, lk, rf), (rs, rk, nr, nf))| CriticConfig {
+                light_combine: lc,
+                range_combine: rc,
+                range_threshold: rt,
+                light_deadband: ld,
+                merge: m,
+                mode,
+                robust: RobustCritic {
+                    light_fast: lf,
+                    light_slow: ls,
+                    light_k: lk,
+                    range_fast: rf,
+                    range_slow: rs,
+                    range_k: rk,
+                    noise_rate: nr,
+                    noise_floor: nf,
+                },
+            },
+        );
     (
         (f.clone(), f.clone(), f.clone(), f.clone()),
         (any::<bool>(), any::<bool>()),
