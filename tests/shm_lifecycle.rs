@@ -270,8 +270,6 @@ fn frames_injected_by_a_second_publisher_into_the_host_are_skipped_and_counted()
 }
 
 #[test]
-#[ignore = "open: a second publisher on host-to-board still overflows the firmware \
-            runner's 64 KiB control stack at the first Hello (docs/SHM.md)"]
 fn frames_injected_by_a_second_publisher_into_the_board_are_skipped_and_counted() {
     injected(&[Role::Board, Role::Host]);
 }

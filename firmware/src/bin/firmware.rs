@@ -50,8 +50,10 @@
 //! the node, services and ports overflows 64 KiB: iceoryx2 keeps its config and paths
 //! on the stack): opening the link, waiting for the host, the host look-up after
 //! `--host-timeout` of silence, and closing the link; also connecting to a publisher
-//! that joined the incoming service (a second process injecting frames: checked before
-//! every receive with one shared-memory read, `ShmLink::publishers_changed`). Those run on a separate
+//! that joined the incoming service (a second process injecting frames: the link
+//! checks before every look for a sample, one shared-memory read, and connects through
+//! the runner set with `ShmLink::set_connect_runner`, even in the middle of a receive
+//! wait; iceoryx2 would otherwise connect inside `receive`). Those run on a separate
 //! [`DEEP_STACK`]-byte stack segment mapped for the call on the same thread
 //! (`stacker::grow`), never per tick. A stack overflow aborts the process (guard page),
 //! so a run that completes shows the per-frame path fits in 64 KiB.
@@ -306,18 +308,9 @@ impl Link for BoardLink {
         if STOP.load(Ordering::Relaxed) {
             return Err(BoardError::Stopped);
         }
-        // A publisher joined (or left) the incoming service: connect on the deep stack
-        // now, not inside the receive on the 64 KiB one (module docs, "Stack").
-        if self.link.publishers_changed() {
-            deep(|| self.link.connect_now());
-        }
-        // While another publisher than the host's is attached, its samples (dropped by
-        // the link) reach iceoryx2's deepest receive path: receive on the deep stack.
-        let received = if self.link.incoming_publishers() > 1 {
-            deep(|| self.link.recv(buf, SLICE))
-        } else {
-            self.link.recv(buf, SLICE)
-        };
+        // A publisher that joined (or left) the incoming service is connected on the
+        // deep stack by the link itself, inside the receive (`set_connect_runner`).
+        let received = self.link.recv(buf, SLICE);
         let got = match received {
             Ok(n) => Ok(n),
             // Larger than any message: drop it in place; the control loop answers it
@@ -479,6 +472,9 @@ fn control(args: Args, tags: Tags) -> Outcome {
             };
         }
     };
+    // Connections to a publisher that joined the incoming service (a second process
+    // injecting frames) are made on the deep stack, even inside a receive wait.
+    link.set_connect_runner(|f| deep(f));
     let host = HostWatch::new(args.host_pid);
     let mut faults = args.faults;
     if let Some(f) = faults.as_mut() {

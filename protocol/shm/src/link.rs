@@ -114,6 +114,9 @@ pub struct ShmLinkOf<S: Service> {
     pending: Option<Sample<S, Frame, ()>>,
     /// A goodbye/dead event arrived and has not been explained yet.
     goodbye: bool,
+    /// Runs the connection update a receive does when a publisher joined or left
+    /// ([`ShmLinkOf::set_connect_runner`]; default: on the caller's stack).
+    connect_runner: fn(&mut dyn FnMut()),
     /// Removes the root's empty directories after everything else is dropped.
     _root: RootDirs,
 }
@@ -258,6 +261,7 @@ impl<S: Service> ShmLinkOf<S> {
             known_publishers: 0,
             pending: None,
             goodbye: false,
+            connect_runner: run_here,
             _root: root_dirs,
         })
     }
@@ -344,6 +348,18 @@ impl<S: Service> ShmLinkOf<S> {
         let _ = self.out_pub.update_connections();
         let _ = self.in_sub.update_connections();
         let _ = self.out_notifier.update_connections();
+    }
+
+    /// Sets how the connection update that a receive needs when a publisher joined or
+    /// left the incoming service is run: `runner` gets a closure that calls
+    /// [`ShmLinkOf::connect_now`] and must call it (once). iceoryx2 would otherwise do
+    /// that update lazily inside the subscriber's `receive`, its deepest per-frame call
+    /// (mapping the new publisher's segments); a caller on a small stack (the firmware
+    /// runner) passes a runner that switches to a larger stack segment. Checked before
+    /// every receive with one shared-memory read; the runner is called only when the
+    /// number of publishers changed. Default: on the caller's stack.
+    pub fn set_connect_runner(&mut self, runner: fn(&mut dyn FnMut())) {
+        self.connect_runner = runner;
     }
 
     /// Sends one frame: copies it into a loaned shared-memory sample, publishes it and
@@ -472,6 +488,12 @@ impl<S: Service> ShmLinkOf<S> {
     /// dropped and counted (before `wait_for_peer` found a peer, every sample counts).
     fn try_sample(&mut self) -> Result<Option<Sample<S, Frame, ()>>, ShmError> {
         loop {
+            // A publisher joined or left: connect through the runner now, so that the
+            // subscriber's `receive` below does not (see `set_connect_runner`).
+            if self.publishers_changed() {
+                let runner = self.connect_runner;
+                runner(&mut || self.connect_now());
+            }
             let sample = self
                 .in_sub
                 .receive()
@@ -500,8 +522,8 @@ impl<S: Service> ShmLinkOf<S> {
     /// Whether the number of publishers on the incoming service changed since the last
     /// [`ShmLinkOf::connect_now`] (one shared-memory read, no system call). A new
     /// publisher (a second process injecting frames) makes the next receive connect
-    /// to it, iceoryx2's deepest per-frame call; a caller on a small stack (the
-    /// firmware runner) calls `connect_now` on a larger one first when this says so.
+    /// to it, iceoryx2's deepest per-frame call; every look for a sample checks this
+    /// first and connects through the runner of [`ShmLinkOf::set_connect_runner`].
     pub fn publishers_changed(&self) -> bool {
         self.in_service.dynamic_config().number_of_publishers() != self.known_publishers
     }
@@ -739,6 +761,11 @@ impl<S: Service> ShmLinkOf<S> {
             other => transport("wait", &self.in_name, other),
         }
     }
+}
+
+/// The default connect runner: calls `f` on the caller's stack.
+fn run_here(f: &mut dyn FnMut()) {
+    f();
 }
 
 fn is_goodbye(id: EventId) -> bool {
