@@ -168,7 +168,7 @@ fn robust_critic_run_restored_from_checkpoints_equals_the_unfaulted_run() {
             ..RunOptions::default()
         };
         let clean = link::run(&mut InProc::new(), &spec, &opts).expect("clean run");
-        let mut faulted = opts.clone();
+        let mut faulted = opts;
         faulted.checkpoint_every = Some(100);
         let mut t = Flaky {
             inner: InProc::new(),

@@ -551,7 +551,7 @@ impl Critic {
     /// `next` (whose readings are the new ones); updates `next`'s tracks and count.
     fn robust_policies(&self, prev: &Memory, next: &mut Memory) -> (Signal, Signal) {
         let cfg = &self.cfg.robust;
-        next.samples = prev.samples.saturating_add(1).min(MAX_SAMPLES);
+        next.samples = prev.samples.saturating_add(1); // saturates at MAX_SAMPLES = u16::MAX
         // Warm-up: a plain mean of the changes seen until it is as slow as `noise_rate`.
         // `samples` ≥ 1 here, so the division is by at least 1 (and exact).
         let rate = cfg.noise_rate.max(1.0 / f32::from(next.samples));
@@ -696,6 +696,7 @@ impl Persist for Critic {
 }
 
 #[cfg(test)]
+#[allow(clippy::cast_precision_loss)] // test statistics over small counts
 mod tests {
     use super::*;
     use crate::controllers::SensorShape;

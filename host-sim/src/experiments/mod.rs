@@ -405,7 +405,7 @@ pub fn run_in_world(
         .collect();
     let variants: Vec<&Variant> = variants.iter().collect();
     for v in &variants {
-        link::layout::check(&world, v.kind, &v.config)
+        link::layout::check(world, v.kind, &v.config)
             .map_err(|e| ExperimentError::Usage(format!("variant {}: {e}", v.name)))?;
     }
     check_report_size(s.runs, variants.len(), tick_limit, exp.curve_bucket)?;
@@ -415,7 +415,7 @@ pub fn run_in_world(
         .map_err(ExperimentError::Transport)?;
     let mut opts = run_options(exp, tick_limit, s.checkpoint_every);
     opts.goal = laps::goal(exp, s.laps);
-    let optima = (s.laps > 1).then(|| laps::LapOptima::new(&world));
+    let optima = (s.laps > 1).then(|| laps::LapOptima::new(world));
 
     // (variant position, run index) of every run of this shard, in global order
     let jobs = shard_runs(variants.len(), s.runs, s.shard);

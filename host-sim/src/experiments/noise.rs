@@ -674,7 +674,10 @@ pub fn chart_data(r: &NoiseReport, completion: bool) -> crate::plots::curves::Cu
     let (title, y_label) = if completion {
         ("runs completed against sensor noise sigma", "completed (%)")
     } else {
-        ("mean ticks / optimum against sensor noise sigma", "x optimum")
+        (
+            "mean ticks / optimum against sensor noise sigma",
+            "x optimum",
+        )
     };
     crate::plots::curves::Curves {
         title: format!("{}: {title}", r.world),
