@@ -120,8 +120,7 @@ pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
 pub fn run_merge(args: &MergeArgs) -> Result<(), ExperimentError> {
     let mut parts = Vec::new();
     for f in &args.files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| ExperimentError::Usage(format!("cannot read {}: {e}", f.display())))?;
+        let text = crate::limits::read_result_file(f).map_err(ExperimentError::Usage)?;
         let r = noise::parse(&text)
             .map_err(|e| ExperimentError::Usage(format!("{}: {e}", f.display())))?;
         parts.push((f.display().to_string(), r));

@@ -497,7 +497,7 @@ pub fn parse(text: &str) -> Result<NoiseReport, String> {
 
 /// Whether a JSON report file is a noise study's.
 pub fn is_noise_report(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    crate::limits::read_result_file(path)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .is_some_and(|v| v.get("experiment").and_then(|e| e.as_str()) == Some(NAME))
