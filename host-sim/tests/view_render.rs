@@ -277,7 +277,10 @@ fn a_controller_that_does_not_fit_the_robot_is_refused() {
     })
     .unwrap_err();
     assert!(matches!(e, ViewError::Mismatch { .. }), "{e:?}");
-    assert!(e.to_string().contains("6 range"), "{e}");
+    assert!(
+        e.to_string().contains("range finders: expected 4, found 6"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -581,6 +581,7 @@ impl ShmTransport {
             }
             drop(link);
             let _ = protocol_shm::cleanup_stale(&self.cfg);
+            remove_orphan_segments(&self.cfg);
         }
     }
 
@@ -745,6 +746,21 @@ impl Transport for ShmTransport {
         self.restarts += 1;
         self.cfg = LinkConfig::unique(&self.opts.prefix);
         self.start()
+    }
+}
+
+/// After both ends of run `cfg` are gone (the firmware reaped, the host's link dropped,
+/// the root removed by `cleanup_stale`): removes any `/dev/shm` segment of the run that
+/// is still there (a segment a terminated process was creating when it was signalled;
+/// nothing of the run is alive to use it).
+fn remove_orphan_segments(cfg: &LinkConfig) {
+    if cfg.root.is_some() || cfg.iceoryx2_root().exists() {
+        return;
+    }
+    for p in protocol_shm::run_resources(cfg) {
+        if p.starts_with("/dev/shm/") {
+            let _ = std::fs::remove_file(&p);
+        }
     }
 }
 

@@ -19,7 +19,7 @@ use protocol_shm::{DEFAULT_ROOT_DIR, LinkConfig, TelemetryPublisher, WatchSample
 use serde::{Deserialize, Serialize};
 
 /// Name of the registry file in a run's iceoryx2 root.
-pub const REGISTRY_FILE: &str = "crill-run.json";
+pub const REGISTRY_FILE: &str = protocol_shm::REGISTRY_FILE;
 /// How often the registry's `tick` is rewritten while a run ticks.
 pub const TICK_WRITE_EVERY: Duration = Duration::from_millis(200);
 

@@ -24,7 +24,7 @@ pub use link::{
 };
 pub use service::ServiceKind;
 pub use stats::RttStats;
-pub use sweep::{SWEEP_GRACE, SweepReport, sweep_dead_runs, sweep_dead_runs_in};
+pub use sweep::{REGISTRY_FILE, SWEEP_GRACE, SweepReport, sweep_dead_runs, sweep_dead_runs_in};
 pub use watch::{
     MAX_WATCHERS, TELEMETRY_NODE, TELEMETRY_SUFFIX, TelemetryPublisher, TelemetrySubscriber,
     WATCH_BUFFER, WATCH_FORMAT, WATCH_SAMPLE_MAX, WATCHER_NODE, WatchSample,

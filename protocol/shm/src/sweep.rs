@@ -37,6 +37,10 @@ use crate::service::Pooled;
 /// removes what iceoryx2 itself cannot identify (partial nodes, orphaned segments).
 pub const SWEEP_GRACE: Duration = Duration::from_secs(10);
 
+/// The file a host keeps in a run root for watchers (`host-sim runs`); removed by the
+/// sweep with the run's dead nodes.
+pub const REGISTRY_FILE: &str = "crill-run.json";
+
 /// What one sweep found and removed.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct SweepReport {
@@ -156,6 +160,11 @@ fn sweep_root(
                 .problems
                 .push(format!("{root_str}: removing a dead node: {e:?}")),
         }
+    }
+    // A run's registry file (host-sim's `crill-run.json`, for `host-sim runs`) means
+    // nothing once no node of the run is alive: it goes with the run.
+    for f in [REGISTRY_FILE, "crill-run.json.tmp"] {
+        let _ = std::fs::remove_file(root.join(f));
     }
     remove_empty_root(&config, root, true);
     if !root.exists() {
