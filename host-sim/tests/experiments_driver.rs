@@ -6,6 +6,10 @@ use host_sim::link::{self, DriverError, Goal, InProc, LinkError, RunOptions, Run
 use host_sim::world::World;
 use protocol::{ControllerConfig, ControllerKind, HelloAck, Message};
 
+#[path = "common/flaky.rs"]
+mod flaky;
+use flaky::Flaky;
+
 fn spec(kind: ControllerKind, seed: u64) -> RunSpec {
     RunSpec {
         world: World::builtin("crill-lights").expect("built-in world"),
@@ -40,32 +44,6 @@ impl<F: FnMut(&Message, Message) -> Result<Message, LinkError>> Transport for Ta
     }
     fn name(&self) -> &str {
         "tamper"
-    }
-}
-
-/// Loses the board on chosen exchanges (as a crashed firmware process would), and
-/// restarts it as a fresh `InProc` board.
-struct Flaky {
-    inner: InProc,
-    exchanges: u64,
-    fail_at: Vec<u64>,
-}
-
-impl Transport for Flaky {
-    fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
-        self.exchanges += 1;
-        if self.fail_at.contains(&self.exchanges) {
-            return Err(LinkError::PeerLost {
-                detail: format!("injected at exchange {}", self.exchanges),
-            });
-        }
-        self.inner.exchange(request)
-    }
-    fn name(&self) -> &str {
-        "flaky"
-    }
-    fn restart(&mut self) -> Result<(), LinkError> {
-        self.inner.restart()
     }
 }
 

@@ -13,6 +13,10 @@ use host_sim::report::{self, Report, json};
 use host_sim::world::World;
 use protocol::{ControllerConfig, ControllerKind, Message};
 
+#[path = "common/flaky.rs"]
+mod flaky;
+use flaky::Flaky;
+
 fn host_sim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_host-sim"))
 }
@@ -201,31 +205,6 @@ fn laps_are_refused_where_there_is_no_light_sequence_to_repeat() {
         assert!(!out.status.success(), "{name} --laps {laps}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{name} --laps {laps}: {err}");
-    }
-}
-
-/// Loses the board on the chosen exchanges and restarts it as a fresh board.
-struct Flaky {
-    inner: InProc,
-    exchanges: u64,
-    fail_at: Vec<u64>,
-}
-
-impl Transport for Flaky {
-    fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
-        self.exchanges += 1;
-        if self.fail_at.contains(&self.exchanges) {
-            return Err(LinkError::PeerLost {
-                detail: format!("injected at exchange {}", self.exchanges),
-            });
-        }
-        self.inner.exchange(request)
-    }
-    fn name(&self) -> &str {
-        "flaky"
-    }
-    fn restart(&mut self) -> Result<(), LinkError> {
-        self.inner.restart()
     }
 }
 

@@ -18,10 +18,14 @@
 use std::path::PathBuf;
 
 use host_sim::experiments::{self, ConfigOverrides, Settings};
-use host_sim::link::{self, InProc, LinkError, RunOptions, RunSpec, Transport};
+use host_sim::link::{self, InProc, RunOptions, RunSpec};
 use host_sim::report::{Report, VariantReport};
 use host_sim::world::World;
-use protocol::{ControllerConfig, ControllerKind, CriticMode, Message};
+use protocol::{ControllerConfig, ControllerKind, CriticMode};
+
+#[path = "common/flaky.rs"]
+mod flaky;
+use flaky::Flaky;
 
 /// `crill-lights` with light and range noise σ, written to a file (as a user would).
 fn noisy_world(sigma: f64) -> PathBuf {
@@ -120,31 +124,6 @@ fn robust_critic_quiets_the_light_critic_under_noise() {
         completions(&thesis),
         completions(&robust)
     );
-}
-
-/// Loses the board on chosen exchanges and restarts it as a fresh in-process board.
-struct Flaky {
-    inner: InProc,
-    exchanges: u64,
-    fail_at: Vec<u64>,
-}
-
-impl Transport for Flaky {
-    fn exchange(&mut self, request: &Message) -> Result<Message, LinkError> {
-        self.exchanges += 1;
-        if self.fail_at.contains(&self.exchanges) {
-            return Err(LinkError::PeerLost {
-                detail: format!("injected at exchange {}", self.exchanges),
-            });
-        }
-        self.inner.exchange(request)
-    }
-    fn name(&self) -> &str {
-        "flaky"
-    }
-    fn restart(&mut self) -> Result<(), LinkError> {
-        self.inner.restart()
-    }
 }
 
 #[test]
