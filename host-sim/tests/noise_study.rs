@@ -194,3 +194,25 @@ fn bad_noise_options_are_refused_with_what_is_wrong() {
         .expect("runs");
     assert!(String::from_utf8_lossy(&out.stderr).contains("belong to `experiment noise`"));
 }
+
+/// `--json` / `--out` are checked before the sweep runs (issue 15): an unwritable
+/// destination fails at once, naming it, and no run is made.
+#[test]
+fn noise_study_outputs_are_checked_before_any_run() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let missing = dir.path().join("no-such-dir").join("noise.json");
+    for dest in ["/dev/full".to_string(), missing.display().to_string()] {
+        let o = host_sim()
+            .args(["experiment", "noise", "--runs", "1", "--levels", "0.02"])
+            .args(["--variants", "crill-mlp", "--json", &dest])
+            .output()
+            .expect("host-sim");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{dest}: {err}");
+        assert!(err.contains(&dest), "{dest}: {err}");
+        assert!(
+            !err.contains("runs in"),
+            "{dest}: the study ran first: {err}"
+        );
+    }
+}

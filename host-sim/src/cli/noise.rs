@@ -75,14 +75,13 @@ pub fn emit(
     out: Option<&std::path::Path>,
 ) -> Result<(), ExperimentError> {
     let text = noise::json(r);
-    match json {
-        Some("-") => print!("{text}"),
-        Some(f) => std::fs::write(f, &text)
-            .map_err(|e| ExperimentError::Io(format!("cannot write {f}: {e}")))?,
-        None => {}
+    if let Some(dest) = json {
+        crate::outputs::write_text(&text, dest, noise::NAME).map_err(ExperimentError::Io)?;
     }
     if let Some(dir) = out {
-        noise::write_dir(r, dir).map_err(ExperimentError::Io)?;
+        noise::write_dir(r, dir).map_err(|e| {
+            ExperimentError::Io(crate::outputs::with_fallback(e, &text, noise::NAME))
+        })?;
     }
     if json != Some("-") {
         print!("{}", noise::table(r));
@@ -99,6 +98,9 @@ pub fn emit(
 /// Bad settings, a failed run, or outputs that cannot be written.
 pub fn run_cli(args: &ExperimentArgs) -> Result<(), ExperimentError> {
     let s = settings(args)?;
+    // outputs checked before any run (crate::outputs)
+    crate::outputs::check(args.json.as_deref(), args.out.as_deref())
+        .map_err(ExperimentError::Usage)?;
     let t0 = std::time::Instant::now();
     let r = noise::run(&s)?;
     emit(&r, args.json.as_deref(), args.out.as_deref())?;
@@ -125,6 +127,8 @@ pub fn run_merge(args: &MergeArgs) -> Result<(), ExperimentError> {
             .map_err(|e| ExperimentError::Usage(format!("{}: {e}", f.display())))?;
         parts.push((f.display().to_string(), r));
     }
+    crate::outputs::check(args.json.as_deref(), args.out.as_deref())
+        .map_err(ExperimentError::Usage)?;
     let merged = noise::merge(&parts).map_err(ExperimentError::Usage)?;
     emit(&merged, args.json.as_deref(), args.out.as_deref())
 }
