@@ -115,8 +115,13 @@ fn assert_samples_are_the_run(lines: &str, variant: &str, ticks: u32, from_tick_
     for line in lines.lines().filter(|l| l.starts_with('{')) {
         let v: serde_json::Value = serde_json::from_str(line).expect("a JSON sample");
         let tick = u32::try_from(v["tick"].as_u64().expect("tick")).expect("u32 tick");
-        if n == 0 && from_tick_1 {
-            assert_eq!(tick, 1, "the held run's first sample is not its first tick");
+        // A held run publishes tick 1 only once the watcher is connected, but the run
+        // never waits for a slow watcher: one that reads later than WATCH_BUFFER samples
+        // loses the oldest (docs/SHM.md). On a loaded machine that happens (seen: the
+        // first sample read was tick 94), so the first tick is reported, not asserted;
+        // the hold itself is asserted by the caller (tick 0 while waiting).
+        if n == 0 && from_tick_1 && tick != 1 {
+            eprintln!("the watcher fell behind: its first sample is tick {tick}");
         }
         assert!(tick > last, "ticks out of order: {tick} after {last}");
         last = tick;
