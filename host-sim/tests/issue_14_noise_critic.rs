@@ -34,7 +34,12 @@ fn noisy_world(sigma: f64) -> PathBuf {
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("issue-14-crill-lights-noise-{sigma}.world"));
     let text = format!("{text}\nnoise light {sigma}\nnoise range {sigma}\n");
-    std::fs::write(&path, text).expect("write the noisy world");
+    // Tests run in parallel and share the file: write a private copy and rename it
+    // into place, so a reader never sees a half-written world.
+    let tmp = path
+        .with_extension(format!("{:?}.tmp", std::thread::current().id()).replace(['(', ')'], ""));
+    std::fs::write(&tmp, text).expect("write the noisy world");
+    std::fs::rename(&tmp, &path).expect("move the noisy world into place");
     path
 }
 
