@@ -4,39 +4,15 @@
 //! or SIGTERM closes its end (the host sees `PeerGone`), exits 0 with a message and
 //! leaves nothing behind.
 
-use std::io::Read;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use integration_tests::{
     assert_firmwares_gone_and_clean, children_named, firmware_bin, host_sim_bin, signal,
 };
+use integration_tests::{stderr_of, wait_exit};
 use protocol::{ControllerConfig, ControllerKind, Hello, MAX_FRAME, Message};
 use protocol_shm::{FRAME_CAPACITY, LinkConfig, Role, ShmError, ShmLink, WaitStrategy};
-
-/// Waits (capped at `limit`) for `child` to exit; kills it and fails if it does not.
-fn wait_exit(child: &mut Child, limit: Duration, what: &str) -> ExitStatus {
-    let start = Instant::now();
-    loop {
-        if let Some(st) = child.try_wait().expect("try_wait") {
-            return st;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: did not exit within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-fn stderr_of(child: &mut Child) -> String {
-    let mut s = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = e.read_to_string(&mut s);
-    }
-    s
-}
 
 #[test]
 fn ctrl_c_stops_host_sim_and_its_firmware_and_leaves_no_shm_resources() {

@@ -6,14 +6,14 @@
 //! the run's own trajectory, bit for bit; an shm experiment starts no probe firmware;
 //! nothing of a run is left behind.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use host_sim::link::watch::{RunEntry, live_runs};
 use host_sim::link::{self, InProc};
 use integration_tests::{firmware_bin, host_sim_bin, spec};
+use integration_tests::{stderr_of, wait_exit};
 use protocol_shm::LinkConfig;
 
 /// `host-sim --firmware F experiment merge --runs 1 --variants V --transport shm …`.
@@ -41,30 +41,6 @@ fn experiment(variant: &str, ticks: u32, extra: &[&str], json: &Path) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start host-sim experiment")
-}
-
-/// Waits (capped at `limit`) for `child` to exit; kills it and fails if it does not.
-fn wait_exit(child: &mut Child, limit: Duration, what: &str) -> ExitStatus {
-    let start = Instant::now();
-    loop {
-        if let Some(st) = child.try_wait().expect("try_wait") {
-            return st;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: did not exit within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-fn stderr_of(child: &mut Child) -> String {
-    let mut s = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = e.read_to_string(&mut s);
-    }
-    s
 }
 
 /// The live run of host process `pid` satisfying `ok`, waiting for it up to `limit`.

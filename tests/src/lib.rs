@@ -264,3 +264,32 @@ pub fn assert_same_run(a: &host_sim::link::RunResult, b: &host_sim::link::RunRes
     );
     assert_eq!(a.ack, b.ack, "{what}: handshakes differ");
 }
+
+/// Waits (capped at `limit`) for `child` to exit; kills it and fails if it does not.
+pub fn wait_exit(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+    what: &str,
+) -> std::process::ExitStatus {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().expect("try_wait") {
+            return st;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: did not exit within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// The child's whole stderr (once it has exited or closed it).
+pub fn stderr_of(child: &mut std::process::Child) -> String {
+    let mut s = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut s);
+    }
+    s
+}

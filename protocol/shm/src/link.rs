@@ -992,7 +992,11 @@ pub(crate) fn remove_empty_root(
     }
 }
 
-fn create(what: &'static str, name: impl core::fmt::Display, e: impl core::fmt::Debug) -> ShmError {
+pub(crate) fn create(
+    what: &'static str,
+    name: impl core::fmt::Display,
+    e: impl core::fmt::Debug,
+) -> ShmError {
     ShmError::Create {
         what,
         name: name.to_string(),
@@ -1000,7 +1004,7 @@ fn create(what: &'static str, name: impl core::fmt::Display, e: impl core::fmt::
     }
 }
 
-fn transport(op: &'static str, service: &str, e: impl core::fmt::Debug) -> ShmError {
+pub(crate) fn transport(op: &'static str, service: &str, e: impl core::fmt::Debug) -> ShmError {
     ShmError::Transport {
         op,
         service: service.to_string(),

@@ -23,7 +23,7 @@ use iceoryx2::service::Service;
 use iceoryx2::service::port_factory::publish_subscribe;
 
 use crate::config::is_default_root;
-use crate::link::remove_empty_root;
+use crate::link::{create, remove_empty_root, transport};
 use crate::service::Pooled;
 use crate::{LinkConfig, ShmError};
 
@@ -460,22 +460,6 @@ impl TelemetrySubscriber {
     /// Whether the run's telemetry still has a publisher (the run is live).
     pub fn publisher_alive(&self) -> bool {
         self._service.dynamic_config().number_of_publishers() > 0
-    }
-}
-
-fn create(what: &'static str, name: impl core::fmt::Display, e: impl core::fmt::Debug) -> ShmError {
-    ShmError::Create {
-        what,
-        name: name.to_string(),
-        reason: format!("{e:?}"),
-    }
-}
-
-fn transport(op: &'static str, service: &str, e: impl core::fmt::Debug) -> ShmError {
-    ShmError::Transport {
-        op,
-        service: service.to_string(),
-        reason: format!("{e:?}"),
     }
 }
 
