@@ -20,8 +20,8 @@ pub use framing::{
 pub use handshake::HandshakeError;
 pub use message::{
     Combine, ControllerConfig, ControllerKind, CriticConfig, CriticMode, Fault, FaultCode,
-    GateRule, Hello, HelloAck, Message, ModuleTraining, MotorCommand, RobustCritic, SensorFrame,
-    SignalMerge, StateChunk, Telemetry, UnknownName,
+    FieldCritic, GateRule, Hello, HelloAck, Message, ModuleTraining, MotorCommand, NO_MOVE,
+    RobustCritic, SensorFrame, SignalMerge, StateChunk, Telemetry, UnknownName,
 };
 pub use schema::{SCHEMA, SCHEMA_ID, fnv1a32};
 pub use size::{MaxSize, varint_max_len};

@@ -367,12 +367,15 @@ pub struct CriticConfig {
     /// How the range and light policies judge a move: the thesis' tick-to-tick
     /// comparison or the noise-robust one.
     pub mode: CriticMode,
-    /// The parameters of [`CriticMode::Robust`] (ignored by [`CriticMode::Thesis`]).
+    /// The parameters of [`CriticMode::Robust`] (ignored by the other modes).
     pub robust: RobustCritic,
+    /// The parameters of [`CriticMode::Field`] (ignored by the other modes).
+    pub field: FieldCritic,
 }
 
 impl Default for CriticConfig {
-    /// `{ Max, Min, 0.25, 0.0, Selector, Thesis, RobustCritic::default() }`.
+    /// `{ Max, Min, 0.25, 0.0, Selector, Thesis, RobustCritic::default(),
+    /// FieldCritic::default() }`.
     fn default() -> Self {
         CriticConfig {
             light_combine: Combine::Max,
@@ -382,6 +385,7 @@ impl Default for CriticConfig {
             merge: SignalMerge::Selector,
             mode: CriticMode::Thesis,
             robust: RobustCritic::default(),
+            field: FieldCritic::default(),
         }
     }
 }
@@ -398,6 +402,67 @@ named_enum! {
         /// a deadband of `k` times the noise of that difference, estimated on-line
         /// (see [`RobustCritic`]).
         Robust => "robust",
+        /// The light policy judges a move by the change it makes in an on-line
+        /// estimate of the light field around the robot (a Kalman filter of the mean
+        /// light reading and its gradient over the robot's own moves, see
+        /// [`FieldCritic`]); touch and range are the thesis' policies.
+        Field => "field",
+    }
+}
+
+/// Compass octant of a move in [`FieldCritic::moves`] that does not translate the
+/// robot (a turn in place, a stop).
+pub const NO_MOVE: u8 = 8;
+
+/// The parameters of [`CriticMode::Field`] (docs/CONTROLLERS.md §3b). The critic keeps
+/// a Kalman estimate of the mean light reading at the robot and of its gradient, moves
+/// it with each executed motor code's displacement ([`FieldCritic::moves`]: the board's
+/// odometry), corrects it with each new reading, and judges a move by the change the
+/// estimated gradient predicts for it: neutral within `k` standard deviations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+pub struct FieldCritic {
+    /// For each motor code (index), the compass octant of the unit move it makes:
+    /// 0 = east, 1 = north-east, … counter-clockwise to 7 = south-east, or
+    /// [`NO_MOVE`]. Each entry at most [`NO_MOVE`].
+    pub moves: [u8; 8],
+    /// Forgetting rate of the estimate per tick, in `(0, 1)` (about `1/forget` ticks
+    /// of memory).
+    pub forget: f32,
+    /// Prior variance of each gradient component (per unit of travel), and the most
+    /// forgetting lets it grow to; in `(0, 1]`.
+    pub gradient_prior: f32,
+    /// A move whose predicted change is within `k` of its standard deviations is
+    /// neutral; in `[0, 100]`.
+    pub k: f32,
+    /// A reading further than `change_k` standard deviations from the prediction
+    /// means the field changed (a light went out, another came on): the estimate
+    /// restarts from that reading. 0 = never; in `[0, 100]`.
+    pub change_k: f32,
+    /// A raw tick-to-tick change larger than `raw_k` noise standard deviations of a
+    /// difference decides by its own sign (near a light one move is visible above
+    /// the noise). 0 = never; in `[0, 100]`.
+    pub raw_k: f32,
+    /// Rate of the on-line noise estimate (a running mean of the absolute
+    /// tick-to-tick change of the reading), in `(0, 1]`; the plain mean of the changes
+    /// until there are `1/noise_rate` of them.
+    pub noise_rate: f32,
+}
+
+impl Default for FieldCritic {
+    /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
+    /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
+    /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64 (docs/CONTROLLERS.md §3b gives the
+    /// measurements).
+    fn default() -> Self {
+        FieldCritic {
+            moves: [5, 3, 6, 4, 0, 2, 7, 1],
+            forget: 0.02,
+            gradient_prior: 0.001,
+            k: 0.5,
+            change_k: 6.0,
+            raw_k: 2.0,
+            noise_rate: 0.015_625,
+        }
     }
 }
 

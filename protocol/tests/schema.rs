@@ -36,6 +36,8 @@ use serde::de::{
 enum Ty {
     Prim(&'static str),
     List(Box<Ty>, usize),
+    /// A fixed-size array `[T; N]` (postcard: N elements, no length).
+    Array(Box<Ty>, usize),
     Opt(Box<Ty>),
     Named(String),
 }
@@ -45,6 +47,7 @@ impl fmt::Display for Ty {
         match self {
             Ty::Prim(p) => f.write_str(p),
             Ty::List(t, n) => write!(f, "Vec<{t}, {n}>"),
+            Ty::Array(t, n) => write!(f, "[{t}; {n}]"),
             Ty::Opt(t) => write!(f, "Option<{t}>"),
             Ty::Named(n) => f.write_str(n),
         }
@@ -190,8 +193,17 @@ impl<'de> de::Deserializer<'de> for &mut Tracer {
         }
     }
 
-    fn deserialize_tuple<V: Visitor<'de>>(self, _l: usize, _v: V) -> Result<V::Value, TErr> {
-        Err(de::Error::custom("tuples are not in the schema"))
+    /// Fixed-size arrays (`[T; N]`, which serde reads as a tuple of N): N elements of
+    /// one type, no length on the wire. Tuples of mixed types are not in the schema.
+    fn deserialize_tuple<V: Visitor<'de>>(self, l: usize, v: V) -> Result<V::Value, TErr> {
+        let out = v.visit_seq(ListAccess {
+            t: &mut *self,
+            left: l,
+            elem: None,
+        })?;
+        let elem = self.take_last();
+        self.last = Some(Ty::Array(Box::new(elem), l));
+        Ok(out)
     }
 
     fn deserialize_tuple_struct<V: Visitor<'de>>(
@@ -497,6 +509,7 @@ fn max_size(t: &Tracer, ty: &Ty) -> usize {
         Ty::Prim("u64") => 10,
         Ty::Prim(p) => panic!("no size rule for {p}"),
         Ty::List(e, n) => varint_max_len(*n as u64) + n * max_size(t, e),
+        Ty::Array(e, n) => n * max_size(t, e),
         Ty::Opt(e) => 1 + max_size(t, e),
         Ty::Named(name) => {
             if let Some(fields) = t.structs.get(name) {

@@ -64,6 +64,15 @@ pub fn golden_config() -> ControllerConfig {
                 noise_rate: 0.015_625,
                 noise_floor: 0.0,
             },
+            field: FieldCritic {
+                moves: [5, 3, 6, 4, 0, 2, 7, 1],
+                forget: 0.02,
+                gradient_prior: 0.001,
+                k: 0.5,
+                change_k: 6.0,
+                raw_k: 2.0,
+                noise_rate: 0.015_625,
+            },
         },
     }
 }
@@ -153,6 +162,15 @@ pub fn largest_messages() -> Vec<Message> {
                 range_k: f32::MAX,
                 noise_rate: f32::MAX,
                 noise_floor: f32::MAX,
+            },
+            field: FieldCritic {
+                moves: [u8::MAX; 8],
+                forget: f32::MAX,
+                gradient_prior: f32::MAX,
+                k: f32::MAX,
+                change_k: f32::MAX,
+                raw_k: f32::MAX,
+                noise_rate: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -266,9 +284,24 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
         pick(&CriticMode::ALL),
         (f.clone(), f.clone(), f.clone(), f.clone()),
         (f.clone(), f.clone(), f.clone(), f.clone()),
+        (
+            any::<[u8; 8]>(),
+            (f.clone(), f.clone(), f.clone()),
+            (f.clone(), f.clone(), f.clone()),
+        ),
     )
         .prop_map(
-            |(lc, rc, rt, ld, m, mode, (lf, ls, lk, rf), (rs, rk, nr, nf))| CriticConfig {
+            |(
+                lc,
+                rc,
+                rt,
+                ld,
+                m,
+                mode,
+                (lf, ls, lk, rf),
+                (rs, rk, nr, nf),
+                (moves, (fo, gp, k), (ck, rawk, fnr)),
+            )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
                 range_threshold: rt,
@@ -284,6 +317,15 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     range_k: rk,
                     noise_rate: nr,
                     noise_floor: nf,
+                },
+                field: FieldCritic {
+                    moves,
+                    forget: fo,
+                    gradient_prior: gp,
+                    k,
+                    change_k: ck,
+                    raw_k: rawk,
+                    noise_rate: fnr,
                 },
             },
         );
