@@ -365,6 +365,7 @@ impl<M: ModuleNet<I, OUTPUTS>, const I: usize> Controller for Crill<M, I> {
         let search = *net.output();
         let o = crbp::sample(&search, &mut self.rng);
         let motor = crbp::motor_bits(&o);
+        self.critic.moved(motor);
         self.last = driver.code();
         self.action = motor;
         self.have_prev = true;

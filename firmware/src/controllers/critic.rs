@@ -21,7 +21,11 @@
 //! what `δ` is under noise alone; the noise is estimated on-line as the running mean
 //! absolute tick-to-tick change of the raw reading ([`RobustCritic`],
 //! [`noise_variance_ratio`]; docs/CONTROLLERS.md §3a). Its filters, noise estimates and
-//! sample count are part of the checkpoint.
+//! sample count are part of the checkpoint. [`CriticMode::Field`] judges the light
+//! policy by the change a move makes in an on-line estimate of the light field around
+//! the robot (a Kalman filter over the robot's own moves: [`super::field`],
+//! docs/CONTROLLERS.md §3b); the controller tells the critic each move it executes
+//! ([`Critic::moved`]). Touch and range stay the thesis' policies.
 //!
 //! A type with no sensors in the frame is always neutral. On the first frame after
 //! (re-)initialisation there is no memory: [`Critic::judge`] returns `None`.
@@ -36,8 +40,9 @@
 
 use core::fmt;
 
-use protocol::{Combine, CriticConfig, CriticMode, RobustCritic, SignalMerge};
+use protocol::{Combine, CriticConfig, CriticMode, FieldCritic, NO_MOVE, RobustCritic, SignalMerge};
 
+use super::field::{self, FieldTrack};
 use super::inputs::Inputs;
 use super::state::{Loader, Persist, Saver};
 use crate::math::count_u8;
@@ -208,6 +213,34 @@ pub enum CriticConfigError {
     NoiseRate(f32),
     /// `robust.noise_floor` must be finite and in `[0, 1]`.
     NoiseFloor(f32),
+    /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
+    /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k` in
+    /// `[0, 100]`.
+    Field(&'static str, f32),
+    /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
+    FieldMove(usize, u8),
+}
+
+/// [`Critic::new`]'s checks of [`FieldCritic`] (every mode checks every part of the
+/// configuration: a board refuses what it could not run if asked to).
+fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
+    if let Some((i, v)) = c.moves.iter().enumerate().find(|(_, v)| **v > NO_MOVE) {
+        return Err(CriticConfigError::FieldMove(i, *v));
+    }
+    if !(c.forget.is_finite() && c.forget > 0.0 && c.forget < 1.0) {
+        return Err(CriticConfigError::Field("forget", c.forget));
+    }
+    for (name, v) in [("gradient_prior", c.gradient_prior), ("noise_rate", c.noise_rate)] {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+            return Err(CriticConfigError::Field(name, v));
+        }
+    }
+    for (name, v) in [("k", c.k), ("change_k", c.change_k), ("raw_k", c.raw_k)] {
+        if !(v.is_finite() && (0.0..=MAX_NOISE_K).contains(&v)) {
+            return Err(CriticConfigError::Field(name, v));
+        }
+    }
+    Ok(())
 }
 
 /// Largest accepted `robust.light_k` / `robust.range_k`.
@@ -237,6 +270,18 @@ impl fmt::Display for CriticConfigError {
             CriticConfigError::NoiseFloor(v) => {
                 write!(f, "critic robust noise_floor {v} is not a number in [0, 1]")
             }
+            CriticConfigError::Field(name, v) => {
+                let range = match *name {
+                    "forget" => "(0, 1)",
+                    "gradient_prior" | "noise_rate" => "(0, 1]",
+                    _ => "[0, 100]",
+                };
+                write!(f, "critic field {name} {v} is not a number in {range}")
+            }
+            CriticConfigError::FieldMove(i, v) => write!(
+                f,
+                "critic field moves[{i}] = {v} is no compass octant (0 to 7, or {NO_MOVE} for no move)"
+            ),
         }
     }
 }
@@ -284,6 +329,10 @@ struct Memory {
     /// [`CriticMode::Robust`]: tick-to-tick changes seen so far (saturating at
     /// [`MAX_SAMPLES`]): the noise estimate is their plain mean until `1/noise_rate`.
     samples: u16,
+    /// [`CriticMode::Field`]: the light field estimate.
+    field: FieldTrack,
+    /// The motor code executed since this frame ([`Critic::moved`]), if told.
+    action: Option<u8>,
 }
 
 /// Where the sample count of the robust critic stops.
@@ -299,6 +348,8 @@ impl Memory {
         range_track: Track::ZERO,
         light_track: Track::ZERO,
         samples: 0,
+        field: FieldTrack::ZERO,
+        action: None,
     };
 }
 
@@ -447,6 +498,7 @@ impl Critic {
         if !(r.noise_floor.is_finite() && (0.0..=1.0).contains(&r.noise_floor)) {
             return Err(CriticConfigError::NoiseFloor(r.noise_floor));
         }
+        check_field(&cfg.field)?;
         Ok(Critic {
             cfg: *cfg,
             range_params: TrackParams::new(r.range_fast, r.range_slow, r.range_k),
@@ -474,6 +526,15 @@ impl Critic {
                 range_k: 0.0,
                 noise_rate: 0.0,
                 noise_floor: 0.0,
+            },
+            field: FieldCritic {
+                moves: [0; 8],
+                forget: 0.0,
+                gradient_prior: 0.0,
+                k: 0.0,
+                change_k: 0.0,
+                raw_k: 0.0,
+                noise_rate: 0.0,
             },
         },
         range_params: TrackParams {
@@ -526,6 +587,12 @@ impl Critic {
                 next.range_track = Track::start(range);
                 next.light_track = Track::start(light);
             }
+            if self.cfg.mode == CriticMode::Field {
+                next.field = FieldTrack::ZERO;
+                if let Some(z) = combine(Combine::Mean, now.light()) {
+                    next.field.step(&self.cfg.field, None, z);
+                }
+            }
             next.samples = 0;
             None
         } else {
@@ -535,6 +602,10 @@ impl Critic {
                     light_policy(prev.light, light, self.cfg.light_deadband),
                 ),
                 CriticMode::Robust => self.robust_policies(&prev, &mut next),
+                CriticMode::Field => (
+                    range_policy(prev.range, range, self.cfg.range_threshold),
+                    self.field_policy(&prev, &mut next, now, contact),
+                ),
             };
             Some(Reinforcement {
                 touch: touch_policy(prev.contact, contact),
@@ -543,8 +614,33 @@ impl Critic {
             })
         };
         next.selected = Reinforcement::selected(verdict.as_ref());
+        next.action = None;
         self.memory = next;
         verdict
+    }
+
+    /// Tells the critic the motor code the robot executes after the frame it judged
+    /// last: the move the next [`Critic::judge`] judges. [`CriticMode::Field`] needs it
+    /// (its odometry); the other modes ignore it. A judge without a `moved` before it
+    /// treats the move as unknown (neutral light verdict, the estimate not shifted).
+    pub fn moved(&mut self, motor: u8) {
+        self.memory.action = Some(motor);
+    }
+
+    /// [`CriticMode::Field`]'s light verdict on the move from `prev` to `now`; updates
+    /// `next`'s field estimate. The reading is the mean of the light sensors (the field
+    /// at the robot's centre; a maximum would jump between sensors whose gains differ).
+    /// A move is taken to translate the robot by its code's unit displacement unless
+    /// there is a contact now (a blocked move).
+    fn field_policy(&self, prev: &Memory, next: &mut Memory, now: &Inputs, contact: bool) -> Signal {
+        let Some(z) = combine(Combine::Mean, now.light()) else {
+            return Signal::Neutral;
+        };
+        let delta = match prev.action {
+            Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
+            _ => None,
+        };
+        next.field.step(&self.cfg.field, delta, z)
     }
 
     /// [`CriticMode::Robust`]'s range and light verdicts on the move from `prev` to
@@ -638,7 +734,7 @@ pub fn light_policy(before: Option<f32>, now: Option<f32>, deadband: f32) -> Sig
 /// noise estimate, the light reading's, and the sample count. The configuration is not state: it comes
 /// with the `Hello` of the run.
 impl Persist for Critic {
-    const WORDS: u32 = 10;
+    const WORDS: u32 = 10 + FIELD_WORDS;
 
     fn save(&self, s: &mut Saver<'_>) {
         let m = &self.memory;
@@ -656,6 +752,7 @@ impl Persist for Critic {
             s.f32(t.noise);
         }
         s.u32(u32::from(m.samples));
+        save_field(s, &m.field, m.action);
     }
 
     fn load(&mut self, l: &mut Loader<'_>) {
@@ -692,7 +789,48 @@ impl Persist for Critic {
         m.range = (flags & 4 != 0).then_some(range);
         m.light = (flags & 8 != 0).then_some(light);
         m.selected = SensorType::from_index((flags >> 4) as usize & 3).unwrap_or(SensorType::Light);
+        load_field(l, &mut m.field, &mut m.action);
     }
+}
+
+/// Checkpoint words of [`CriticMode::Field`]'s state (all 0 in the other modes): the
+/// estimate `a, g_east, g_north`, the covariance's 6 words, the noise scale, the
+/// previous reading, then one word: samples (bits 0–15), started (16), an action
+/// known (17), the action (24–31).
+const FIELD_WORDS: u32 = 12;
+
+/// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
+/// readings in `[0, 1]` produce, small enough that every product stays finite.
+const FIELD_WORD_MAX: f32 = 1.0e6;
+
+fn save_field(s: &mut Saver<'_>, t: &FieldTrack, action: Option<u8>) {
+    for v in t.theta.iter().chain(t.p.iter()) {
+        s.f32(*v);
+    }
+    s.f32(t.noise);
+    s.f32(t.prev);
+    let word = u32::from(t.samples)
+        | u32::from(t.started) << 16
+        | u32::from(action.is_some()) << 17
+        | u32::from(action.unwrap_or(0)) << 24;
+    s.u32(word);
+}
+
+fn load_field(l: &mut Loader<'_>, t: &mut FieldTrack, action: &mut Option<u8>) {
+    for v in t.theta.iter_mut().chain(t.p.iter_mut()) {
+        l.f32_in(v, -FIELD_WORD_MAX, FIELD_WORD_MAX);
+    }
+    l.f32_in(&mut t.noise, 0.0, 1.0);
+    l.f32_in(&mut t.prev, 0.0, 1.0);
+    let mut word = u32::from(t.samples)
+        | u32::from(t.started) << 16
+        | u32::from(action.is_some()) << 17
+        | u32::from(action.unwrap_or(0)) << 24;
+    // Bits 18–23 are unused: a word with any of them set is refused.
+    l.u32_within_mask(&mut word, 0xFF03_FFFF);
+    t.samples = u16::try_from(word & 0xFFFF).unwrap_or(u16::MAX);
+    t.started = word & (1 << 16) != 0;
+    *action = (word & (1 << 17) != 0).then(|| u8::try_from(word >> 24).unwrap_or(0));
 }
 
 #[cfg(test)]

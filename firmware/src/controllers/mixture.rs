@@ -386,6 +386,7 @@ where
         let search = combine(&g, &self.kept_outputs());
         let o = crbp::sample(&search, &mut self.rng);
         let motor = crbp::motor_bits(&o);
+        self.critic.moved(motor);
         self.action = motor;
         self.have_prev = true;
         self.ticks = self.ticks.wrapping_add(1);

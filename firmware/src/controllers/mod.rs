@@ -29,6 +29,7 @@ pub mod any;
 pub mod crill;
 pub mod critic;
 pub mod delayed;
+pub mod field;
 pub mod inputs;
 pub mod meeden;
 pub mod mixture;
@@ -118,7 +119,8 @@ impl ConfigError {
     /// field: 1 critic range_threshold, 2 critic light_deadband, 3 eta_reward,
     /// 4 eta_punish, 5 init_weight, 6 momentum, 7 gamma; critic robust: 8 light_fast,
     /// 9 light_slow, 10 light_k, 11 range_fast, 12 range_slow, 13 range_k,
-    /// 14 noise_rate, 15 noise_floor.
+    /// 14 noise_rate, 15 noise_floor; critic field: 16 moves, 17 forget,
+    /// 18 gradient_prior, 19 k, 20 change_k, 21 raw_k, 22 noise_rate.
     pub fn fault(&self) -> (FaultCode, u32) {
         let detail = match self {
             ConfigError::Critic(CriticConfigError::RangeThreshold(_)) => 1,
@@ -138,6 +140,15 @@ impl ConfigError {
             }
             ConfigError::Critic(CriticConfigError::NoiseRate(_)) => 14,
             ConfigError::Critic(CriticConfigError::NoiseFloor(_)) => 15,
+            ConfigError::Critic(CriticConfigError::FieldMove(..)) => 16,
+            ConfigError::Critic(CriticConfigError::Field(name, _)) => match *name {
+                "forget" => 17,
+                "gradient_prior" => 18,
+                "k" => 19,
+                "change_k" => 20,
+                "raw_k" => 21,
+                _ => 22,
+            },
             ConfigError::EtaReward(_) => 3,
             ConfigError::EtaPunish(_) => 4,
             ConfigError::InitWeight(_) => 5,

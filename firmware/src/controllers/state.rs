@@ -176,6 +176,19 @@ impl<'a> Loader<'a> {
         }
     }
 
+    /// A raw word with no bit outside `allowed` set (a word of flags and small fields).
+    #[inline]
+    pub fn u32_within_mask(&mut self, v: &mut u32, allowed: u32) {
+        if let Some(w) = self.next() {
+            if w & !allowed == 0 {
+                *v = w;
+                self.accept();
+            } else {
+                self.reject();
+            }
+        }
+    }
+
     /// A word that must equal `expected` (a fingerprint); nothing is stored.
     #[inline]
     pub fn expect(&mut self, expected: u32) {

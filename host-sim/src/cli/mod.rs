@@ -231,9 +231,11 @@ pub struct ExperimentArgs {
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
     /// eta_reward, eta_punish, init_weight, module_training, gate_rule,
     /// range_threshold, light_deadband, light_combine, range_combine, signal_merge,
-    /// critic = thesis|robust, and the robust critic's critic_light_fast,
+    /// critic = thesis|robust|field, the robust critic's critic_light_fast,
     /// critic_light_slow, critic_light_k, critic_range_fast, critic_range_slow,
-    /// critic_range_k, critic_noise_rate, critic_noise_floor; docs/CONTROLLERS.md §3).
+    /// critic_range_k, critic_noise_rate, critic_noise_floor, and the field critic's
+    /// critic_field_forget, critic_field_prior, critic_field_k, critic_field_change_k,
+    /// critic_field_raw_k, critic_field_noise_rate; docs/CONTROLLERS.md §3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// No progress bar.

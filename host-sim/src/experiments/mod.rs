@@ -400,9 +400,11 @@ pub fn run_in_world(
         .map(|v| {
             let mut v = v.clone();
             s.overrides.apply(&mut v.config);
-            v
+            link::layout::fit_odometry(world, &mut v.config)
+                .map_err(|e| ExperimentError::Usage(format!("variant {}: {e}", v.name)))?;
+            Ok(v)
         })
-        .collect();
+        .collect::<Result<_, ExperimentError>>()?;
     let variants: Vec<&Variant> = variants.iter().collect();
     for v in &variants {
         link::layout::check(world, v.kind, &v.config)
@@ -604,10 +606,13 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
 /// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`), `critic`
-/// (`thesis` | `robust`, docs/CONTROLLERS.md §3) and the robust critic's
+/// (`thesis` | `robust` | `field`, docs/CONTROLLERS.md §3) and the robust critic's
 /// `critic_light_fast`, `critic_light_slow`, `critic_range_fast`, `critic_range_slow`,
 /// `critic_noise_rate` (numbers in `(0, 1]`), `critic_light_k`, `critic_range_k`
-/// (`[0, 100]`) and `critic_noise_floor` (`[0, 1]`).
+/// (`[0, 100]`) and `critic_noise_floor` (`[0, 1]`); `critic=field`'s
+/// `critic_field_forget` (`(0, 1)`), `critic_field_prior`, `critic_field_noise_rate`
+/// (`(0, 1]`), `critic_field_k`, `critic_field_change_k`, `critic_field_raw_k`
+/// (`[0, 100]`; docs/CONTROLLERS.md §3b).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ConfigOverrides {
     /// `KEY=VALUE` pairs, validated, in the order given.
@@ -680,13 +685,21 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_range_k" => cfg.critic.robust.range_k = num()?,
         "critic_noise_rate" => cfg.critic.robust.noise_rate = num()?,
         "critic_noise_floor" => cfg.critic.robust.noise_floor = num()?,
+        "critic_field_forget" => cfg.critic.field.forget = num()?,
+        "critic_field_prior" => cfg.critic.field.gradient_prior = num()?,
+        "critic_field_k" => cfg.critic.field.k = num()?,
+        "critic_field_change_k" => cfg.critic.field.change_k = num()?,
+        "critic_field_raw_k" => cfg.critic.field.raw_k = num()?,
+        "critic_field_noise_rate" => cfg.critic.field.noise_rate = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
                  module_training, gate_rule, range_threshold, light_deadband, light_combine, \
                  range_combine, signal_merge, critic, critic_light_fast, critic_light_slow, \
                  critic_light_k, critic_range_fast, critic_range_slow, critic_range_k, \
-                 critic_noise_rate, critic_noise_floor)"
+                 critic_noise_rate, critic_noise_floor, critic_field_forget, \
+                 critic_field_prior, critic_field_k, critic_field_change_k, critic_field_raw_k, \
+                 critic_field_noise_rate)"
             ));
         }
     }

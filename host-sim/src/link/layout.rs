@@ -7,7 +7,7 @@
 use firmware::controllers::{AnyController, Controller, SensorShape};
 use protocol::{ControllerConfig, ControllerKind};
 
-use crate::world::{SensorKind, World};
+use crate::world::{RobotKind, SensorKind, World, robot};
 
 /// The sensor counts of `world`'s robot, as a sensor frame carries them.
 pub fn world_shape(world: &World) -> SensorShape {
@@ -68,9 +68,52 @@ pub fn check_shape(world: &World, kind: ControllerKind, need: SensorShape) -> Re
     }
 }
 
+/// With [`protocol::CriticMode::Field`], writes the world's robot's moves into
+/// `config.critic.field.moves` (the critic's odometry: each motor code's compass
+/// octant); other modes are left alone.
+///
+/// # Errors
+/// A message naming the world, if its robot's motor codes are not compass moves (only
+/// the absolute robot's are: a relative robot's move depends on its heading, a track
+/// robot's on its track).
+pub fn fit_odometry(world: &World, config: &mut ControllerConfig) -> Result<(), String> {
+    if config.critic.mode != protocol::CriticMode::Field {
+        return Ok(());
+    }
+    if world.robot.kind != RobotKind::Absolute {
+        return Err(format!(
+            "critic=field needs a robot whose motor codes are compass moves (robot absolute); \
+             the robot of world {} ({}) is {}",
+            world.name,
+            world.origin,
+            world.robot.kind.keyword()
+        ));
+    }
+    for (code, octant) in (0u8..).zip(config.critic.field.moves.iter_mut()) {
+        *octant = absolute_octant(code);
+    }
+    Ok(())
+}
+
+/// The compass octant (0 = east, counter-clockwise) of absolute code `code`.
+pub fn absolute_octant(code: u8) -> u8 {
+    let deg = robot::absolute_direction_deg(code);
+    // 0, 45, …, 315 degrees: exact multiples of 45.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let octant = (deg / 45.0).round() as u8 % 8;
+    octant
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_absolute_robot_gives_the_field_critic_its_default_moves() {
+        // protocol's default table is the thesis' absolute robot: the two must agree.
+        let octants: Vec<u8> = (0..8).map(absolute_octant).collect();
+        assert_eq!(octants, protocol::FieldCritic::default().moves);
+    }
 
     #[test]
     fn differences_name_each_bank_that_differs() {

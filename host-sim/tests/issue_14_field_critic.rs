@@ -1,0 +1,171 @@
+//! Issue 14: the field critic (`--set critic=field`, docs/CONTROLLERS.md §3b) on the
+//! issue's board model — `crill-lights` with light and range σ, a 10-bit ADC on both
+//! banks and ±10 % gain miscalibration — against the thesis critic, in the real
+//! experiment (`host-sim experiment merge`, 12 runs per variant).
+//!
+//! What holds and is guarded here: on σ 0.02 the field critic completes many runs
+//! where the thesis critic completes none; a run with it restored from checkpoints
+//! equals the unfaulted run bit for bit; a robot whose motor codes are not compass
+//! moves is refused with the world named. The issue's completion targets (≥ 11/12,
+//! ≥ 54/60, ≥ 9/12) are NOT met (figures in docs/CONTROLLERS.md §3b): those tests are
+//! `#[ignore]`d with the measured figures in the reason rather than weakened;
+//! `cargo test -p host-sim --test issue_14_field_critic -- --ignored` runs them.
+
+// Test code may panic and cast freely (protocol/README.md "Panic contract").
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+
+use host_sim::experiments::{self, ConfigOverrides, Settings};
+use host_sim::link::{self, InProc, RunOptions, RunSpec};
+use host_sim::report::Report;
+use host_sim::world::World;
+use protocol::{ControllerConfig, ControllerKind, CriticMode};
+
+#[path = "common/flaky.rs"]
+mod flaky;
+use flaky::Flaky;
+
+/// `crill-lights` with the issue's board model at σ, written to a file (as a user
+/// would): Gaussian noise σ, 10-bit ADC and ±10 % gain on light and range.
+fn board_world(sigma: f64) -> PathBuf {
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/crill-lights.world");
+    let text = std::fs::read_to_string(&src).expect("crill-lights.world");
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("issue-14-crill-lights-board-{sigma}.world"));
+    let text = format!(
+        "{text}\nnoise light {sigma}\nnoise range {sigma}\nadc light 10\nadc range 10\n\
+         gain light 0.1\ngain range 0.1\n"
+    );
+    // Tests run in parallel and share the file: write a private copy and rename it.
+    let tmp = path
+        .with_extension(format!("{:?}.tmp", std::thread::current().id()).replace(['(', ')'], ""));
+    std::fs::write(&tmp, text).expect("write the board world");
+    std::fs::rename(&tmp, &path).expect("move the board world into place");
+    path
+}
+
+fn run_merge(world: PathBuf, seed: u64, critic: &str) -> Report {
+    let exp = experiments::experiment("merge").expect("merge experiment");
+    let settings = Settings {
+        seed,
+        world: Some(world.display().to_string()),
+        variants: Some(vec!["crill-mlp".into(), "merge-v1".into()]),
+        overrides: ConfigOverrides::parse(&[format!("critic={critic}")]).expect("--set critic"),
+        progress: false,
+        ..Settings::default()
+    };
+    experiments::run(&exp, &settings).expect("experiment runs")
+}
+
+fn successes(r: &Report) -> Vec<u32> {
+    r.variants.iter().map(|v| v.successes).collect()
+}
+
+#[test]
+fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
+    // Measured (seed 1): thesis 0/12, 0/12; field 2/12 crill-mlp, 10/12 merge-v1.
+    let thesis = run_merge(board_world(0.02), 1, "thesis");
+    let field = run_merge(board_world(0.02), 1, "field");
+    let (t, f) = (successes(&thesis), successes(&field));
+    eprintln!("σ 0.02 board model, seed 1: thesis {t:?}, field {f:?} (crill-mlp, merge-v1)");
+    assert!(t.iter().sum::<u32>() <= 1, "thesis critic: {t:?}");
+    assert!(f.iter().sum::<u32>() >= 8, "field critic: {f:?} of 12 each");
+    assert!(f.iter().all(|s| *s >= 1), "field critic: {f:?} of 12 each");
+}
+
+#[test]
+#[ignore = "target not met: field critic 2/12 (crill-mlp), 10/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
+fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
+    let r = run_merge(board_world(0.02), 1, "field");
+    for v in &r.variants {
+        assert!(v.successes >= 11, "{}: {} of 12", v.name, v.successes);
+    }
+}
+
+#[test]
+#[ignore = "target not met: field critic at σ 0.02, seeds 2–6: figures in docs/CONTROLLERS.md §3b"]
+fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
+    let mut total = [0u32; 2];
+    for seed in 2..=6 {
+        let r = run_merge(board_world(0.02), seed, "field");
+        for (t, v) in total.iter_mut().zip(&r.variants) {
+            *t += v.successes;
+        }
+    }
+    assert!(total.iter().all(|t| *t >= 54), "crill-mlp, merge-v1: {total:?} of 60");
+}
+
+#[test]
+#[ignore = "target not met: field critic at σ 0.05, seed 1: figures in docs/CONTROLLERS.md §3b"]
+fn field_critic_completes_9_of_12_at_sigma_005_seed_1() {
+    let r = run_merge(board_world(0.05), 1, "field");
+    for v in &r.variants {
+        assert!(v.successes >= 9, "{}: {} of 12", v.name, v.successes);
+    }
+}
+
+#[test]
+fn field_critic_run_restored_from_checkpoints_equals_the_unfaulted_run() {
+    let world = World::load(board_world(0.02)).expect("board world");
+    for kind in [ControllerKind::CrillMlp, ControllerKind::MergeV1] {
+        let mut config = ControllerConfig::default();
+        config.critic.mode = CriticMode::Field;
+        host_sim::link::layout::fit_odometry(&world, &mut config).expect("absolute robot");
+        let spec = RunSpec {
+            world: world.clone(),
+            controller: kind,
+            config,
+            controller_seed: 11,
+            sim_seed: 12,
+            run_id: 13,
+        };
+        let opts = RunOptions {
+            tick_limit: 900,
+            record_trajectory: true,
+            record_motor: true,
+            ..RunOptions::default()
+        };
+        let clean = link::run(&mut InProc::new(), &spec, &opts).expect("clean run");
+        let mut faulted = opts;
+        faulted.checkpoint_every = Some(100);
+        let mut t = Flaky {
+            inner: InProc::new(),
+            exchanges: 0,
+            fail_at: vec![333, 777],
+        };
+        let r = link::run(&mut t, &spec, &faulted).expect("recovered run");
+        assert_eq!(r.faults.len(), 2, "{kind}: {:?}", r.faults);
+        assert!(r.faults.iter().all(|f| f.restored_to > 0), "{:?}", r.faults);
+        assert_eq!(r.motor, clean.motor, "{kind}: motor bits");
+        assert_eq!(r.signals, clean.signals, "{kind}: signals");
+        assert_eq!(r.trajectory, clean.trajectory, "{kind}: trajectory");
+    }
+}
+
+#[test]
+fn field_critic_refuses_a_robot_whose_codes_are_not_compass_moves() {
+    let exp = experiments::experiment("meeden").expect("meeden experiment");
+    let settings = Settings {
+        overrides: ConfigOverrides::parse(&["critic=field".into()]).expect("--set critic"),
+        progress: false,
+        runs: 1,
+        ..Settings::default()
+    };
+    let e = experiments::run(&exp, &settings).unwrap_err().to_string();
+    assert!(e.contains("critic=field") && e.contains("absolute"), "{e}");
+}
+
+#[test]
+fn field_keys_are_validated_with_their_range() {
+    let mut cfg = ControllerConfig::default();
+    ConfigOverrides::parse(&["critic=field".into(), "critic_field_k=1.5".into()])
+        .expect("valid keys")
+        .apply(&mut cfg);
+    assert_eq!(cfg.critic.mode, CriticMode::Field);
+    assert_eq!(cfg.critic.field.k, 1.5);
+    let e = ConfigOverrides::parse(&["critic_field_forget=1".into()]).unwrap_err();
+    assert!(e.contains("forget") && e.contains("(0, 1)"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_raw_k=-1".into()]).unwrap_err();
+    assert!(e.contains("raw_k") && e.contains("[0, 100]"), "{e}");
+}
