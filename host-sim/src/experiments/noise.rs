@@ -9,7 +9,7 @@
 //!   board with quantisation and miscalibration but no noise).
 //! - **Critics** are named presets of configuration overrides applied through
 //!   `--set` ([`super::ConfigOverrides`]): `thesis` (none: the thesis' critic) and
-//!   `robust` (`critic=robust`), offered when this build's configuration knows the
+//!   `robust` (`critic=robust`) and `field` (`critic=field`), offered when this build's configuration knows the
 //!   key. Further `--set` items apply to every point after the preset.
 //! - **Runs and seeds** are those of the other experiments: run `r` of variant `v` has
 //!   the same seeds at every point (common random numbers: a level differs from the
@@ -48,7 +48,7 @@ pub struct CriticPreset {
 }
 
 /// Every critic preset, in report order.
-pub const CRITICS: [CriticPreset; 2] = [
+pub const CRITICS: [CriticPreset; 3] = [
     CriticPreset {
         name: "thesis",
         set: &[],
@@ -56,6 +56,10 @@ pub const CRITICS: [CriticPreset; 2] = [
     CriticPreset {
         name: "robust",
         set: &["critic=robust"],
+    },
+    CriticPreset {
+        name: "field",
+        set: &["critic=field"],
     },
 ];
 
