@@ -93,7 +93,10 @@ fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
             *t += v.successes;
         }
     }
-    assert!(total.iter().all(|t| *t >= 54), "crill-mlp, merge-v1: {total:?} of 60");
+    assert!(
+        total.iter().all(|t| *t >= 54),
+        "crill-mlp, merge-v1: {total:?} of 60"
+    );
 }
 
 #[test]

@@ -40,7 +40,9 @@
 
 use core::fmt;
 
-use protocol::{Combine, CriticConfig, CriticMode, FieldCritic, NO_MOVE, RobustCritic, SignalMerge};
+use protocol::{
+    Combine, CriticConfig, CriticMode, FieldCritic, NO_MOVE, RobustCritic, SignalMerge,
+};
 
 use super::field::{self, FieldTrack};
 use super::inputs::Inputs;
@@ -230,7 +232,10 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     if !(c.forget.is_finite() && c.forget > 0.0 && c.forget < 1.0) {
         return Err(CriticConfigError::Field("forget", c.forget));
     }
-    for (name, v) in [("gradient_prior", c.gradient_prior), ("noise_rate", c.noise_rate)] {
+    for (name, v) in [
+        ("gradient_prior", c.gradient_prior),
+        ("noise_rate", c.noise_rate),
+    ] {
         if !(v.is_finite() && v > 0.0 && v <= 1.0) {
             return Err(CriticConfigError::Field(name, v));
         }
@@ -632,7 +637,13 @@ impl Critic {
     /// at the robot's centre; a maximum would jump between sensors whose gains differ).
     /// A move is taken to translate the robot by its code's unit displacement unless
     /// there is a contact now (a blocked move).
-    fn field_policy(&self, prev: &Memory, next: &mut Memory, now: &Inputs, contact: bool) -> Signal {
+    fn field_policy(
+        &self,
+        prev: &Memory,
+        next: &mut Memory,
+        now: &Inputs,
+        contact: bool,
+    ) -> Signal {
         let Some(z) = combine(Combine::Mean, now.light()) else {
             return Signal::Neutral;
         };

@@ -112,7 +112,8 @@ impl FieldTrack {
         let s = self.p[0] + r;
         if cfg.change_k > 0.0
             && self.samples > WARM_UP
-            && innovation * innovation > cfg.change_k * cfg.change_k * s {
+            && innovation * innovation > cfg.change_k * cfg.change_k * s
+        {
             self.restart(z, cfg, r, false);
             return Signal::Neutral;
         }
@@ -260,7 +261,10 @@ mod tests {
             let z = 0.5 + 0.001 * rng.uniform_f32(-1.0, 1.0);
             t.step(&cfg, displacement(&cfg.moves, 4), z);
         }
-        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), 0.01), Signal::Neutral);
+        assert_eq!(
+            t.step(&cfg, displacement(&cfg.moves, 4), 0.01),
+            Signal::Neutral
+        );
         assert_eq!(t.theta, [0.01, 0.0, 0.0], "restarted at the new reading");
     }
 
@@ -273,7 +277,11 @@ mod tests {
         }
         for i in 0..10_000u32 {
             let z = if i % 2 == 0 { 0.0 } else { 1.0 };
-            t.step(&cfg, displacement(&cfg.moves, u8::try_from(i % 8).unwrap()), z);
+            t.step(
+                &cfg,
+                displacement(&cfg.moves, u8::try_from(i % 8).unwrap()),
+                z,
+            );
             assert!(t.theta.iter().chain(t.p.iter()).all(|v| v.is_finite()));
         }
     }
