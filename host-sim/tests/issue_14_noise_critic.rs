@@ -18,14 +18,14 @@
 use std::path::PathBuf;
 
 use host_sim::experiments::{self, ConfigOverrides, Settings};
-use host_sim::link::{self, InProc, RunOptions, RunSpec};
 use host_sim::report::{Report, VariantReport};
 use host_sim::world::World;
 use protocol::{ControllerConfig, ControllerKind, CriticMode};
 
 #[path = "common/flaky.rs"]
 mod flaky;
-use flaky::Flaky;
+#[path = "common/restore.rs"]
+mod restore;
 
 /// `crill-lights` with light and range noise σ, written to a file (as a user would).
 fn noisy_world(sigma: f64) -> PathBuf {
@@ -137,35 +137,7 @@ fn robust_critic_run_restored_from_checkpoints_equals_the_unfaulted_run() {
     for kind in [ControllerKind::CrillMlp, ControllerKind::MergeV1] {
         let mut config = ControllerConfig::default();
         config.critic.mode = CriticMode::Robust;
-        let spec = RunSpec {
-            world: world.clone(),
-            controller: kind,
-            config,
-            controller_seed: 11,
-            sim_seed: 12,
-            run_id: 13,
-        };
-        let opts = RunOptions {
-            tick_limit: 900,
-            record_trajectory: true,
-            record_motor: true,
-            ..RunOptions::default()
-        };
-        let clean = link::run(&mut InProc::new(), &spec, &opts).expect("clean run");
-        let mut faulted = opts;
-        faulted.checkpoint_every = Some(100);
-        let mut t = Flaky {
-            inner: InProc::new(),
-            exchanges: 0,
-            fail_at: vec![333, 777],
-        };
-        let r = link::run(&mut t, &spec, &faulted).expect("recovered run");
-        assert_eq!(r.faults.len(), 2, "{kind}: {:?}", r.faults);
-        assert!(r.faults.iter().all(|f| f.restored_to > 0), "{:?}", r.faults);
-        assert_eq!(r.motor, clean.motor, "{kind}: motor bits");
-        assert_eq!(r.signals, clean.signals, "{kind}: signals");
-        assert_eq!(r.trajectory, clean.trajectory, "{kind}: trajectory");
-        assert_eq!(r.ticks, clean.ticks, "{kind}");
+        restore::assert_restored_run_equals_unfaulted(&world, kind, config);
     }
 }
 

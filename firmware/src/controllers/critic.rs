@@ -651,7 +651,7 @@ impl Critic {
             Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
             _ => None,
         };
-        next.field.step(&self.cfg.field, delta, z)
+        Signal::from_sign(next.field.step(&self.cfg.field, delta, z))
     }
 
     /// [`CriticMode::Robust`]'s range and light verdicts on the move from `prev` to

@@ -24,8 +24,6 @@
 
 use protocol::{FieldCritic, NO_MOVE};
 
-use super::critic::Signal;
-
 /// Compass octant → unit displacement `(east, north)`.
 const OCTANTS: [(f32, f32); 8] = {
     const D: f32 = core::f32::consts::FRAC_1_SQRT_2;
@@ -94,11 +92,12 @@ impl FieldTrack {
     }
 
     /// One tick: the move `delta` (`None`: the robot did not translate) and the new
-    /// mean reading `z`. Returns the verdict on the move (see the module docs).
-    pub fn step(&mut self, cfg: &FieldCritic, delta: Option<(f32, f32)>, z: f32) -> Signal {
+    /// mean reading `z`. Returns the verdict on the move as a sign (see the module docs):
+    /// +1 reward, −1 punish, 0 neutral.
+    pub fn step(&mut self, cfg: &FieldCritic, delta: Option<(f32, f32)>, z: f32) -> i32 {
         if !self.started {
             self.restart(z, cfg, 1.0, true);
-            return Signal::Neutral;
+            return 0;
         }
         let raw = z - self.prev;
         self.samples = self.samples.saturating_add(1);
@@ -115,27 +114,27 @@ impl FieldTrack {
             && innovation * innovation > cfg.change_k * cfg.change_k * s
         {
             self.restart(z, cfg, r, false);
-            return Signal::Neutral;
+            return 0;
         }
         self.correct(innovation, s);
         if !(self.theta.iter().all(|x| x.is_finite()) && self.p.iter().all(|x| x.is_finite())) {
             self.restart(z, cfg, r, true);
-            return Signal::Neutral;
+            return 0;
         }
         if delta.is_none() {
-            return Signal::Neutral;
+            return 0;
         }
         if cfg.raw_k > 0.0 && raw * raw > cfg.raw_k * cfg.raw_k * 2.0 * r {
-            return Signal::from_sign(i32::from(raw > 0.0) - i32::from(raw < 0.0));
+            return i32::from(raw > 0.0) - i32::from(raw < 0.0);
         }
         let [_, ge, gn] = self.theta;
         let [_, _, _, pee, pen, pnn] = self.p;
         let d = ge * dx + gn * dy;
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
         if d * d > cfg.k * cfg.k * v {
-            Signal::from_sign(i32::from(d > 0.0) - i32::from(d < 0.0))
+            i32::from(d > 0.0) - i32::from(d < 0.0)
         } else {
-            Signal::Neutral
+            0
         }
     }
 
@@ -229,9 +228,9 @@ mod tests {
             let after = ((x - light.0).powi(2) + (y - light.1).powi(2)).sqrt();
             let z = reading(x, y, light.0, light.1, sigma, &mut rng);
             match t.step(&cfg, delta, z) {
-                Signal::Reward if after < before => ok += 1,
-                Signal::Punish if after > before => ok += 1,
-                Signal::Neutral => {}
+                1 if after < before => ok += 1,
+                -1 if after > before => ok += 1,
+                0 => {}
                 _ => bad += 1,
             }
         }
@@ -261,10 +260,7 @@ mod tests {
             let z = 0.5 + 0.001 * rng.uniform_f32(-1.0, 1.0);
             t.step(&cfg, displacement(&cfg.moves, 4), z);
         }
-        assert_eq!(
-            t.step(&cfg, displacement(&cfg.moves, 4), 0.01),
-            Signal::Neutral
-        );
+        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), 0.01), 0);
         assert_eq!(t.theta, [0.01, 0.0, 0.0], "restarted at the new reading");
     }
 
@@ -273,7 +269,7 @@ mod tests {
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
         for z in [0.0, 1.0, 0.0, 1.0, f32::MAX, 0.0, 1.0] {
-            assert_eq!(t.step(&cfg, None, z.min(1.0)), Signal::Neutral);
+            assert_eq!(t.step(&cfg, None, z.min(1.0)), 0);
         }
         for i in 0..10_000u32 {
             let z = if i % 2 == 0 { 0.0 } else { 1.0 };
