@@ -64,18 +64,17 @@ fn successes(r: &Report) -> Vec<u32> {
 
 #[test]
 fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
-    // Measured (seed 1): thesis 0/12, 0/12; field 2/12 crill-mlp, 10/12 merge-v1.
+    // Measured (seed 1): thesis 0/12, 0/12; field 9/12 crill-mlp, 9/12 merge-v1.
     let thesis = run_merge(board_world(0.02), 1, "thesis");
     let field = run_merge(board_world(0.02), 1, "field");
     let (t, f) = (successes(&thesis), successes(&field));
     eprintln!("σ 0.02 board model, seed 1: thesis {t:?}, field {f:?} (crill-mlp, merge-v1)");
     assert!(t.iter().sum::<u32>() <= 1, "thesis critic: {t:?}");
-    assert!(f.iter().sum::<u32>() >= 8, "field critic: {f:?} of 12 each");
-    assert!(f.iter().all(|s| *s >= 1), "field critic: {f:?} of 12 each");
+    assert!(f.iter().all(|s| *s >= 6), "field critic: {f:?} of 12 each");
 }
 
 #[test]
-#[ignore = "target not met: field critic 2/12 (crill-mlp), 10/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 9/12 (crill-mlp), 9/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
     let r = run_merge(board_world(0.02), 1, "field");
     for v in &r.variants {
@@ -84,7 +83,7 @@ fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
 }
 
 #[test]
-#[ignore = "target not met: field critic at σ 0.02, seeds 2–6: figures in docs/CONTROLLERS.md §3b"]
+#[ignore = "target not met: field critic 44/60 (crill-mlp), 38/60 (merge-v1) at σ 0.02, seeds 2–6 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let mut total = [0u32; 2];
     for seed in 2..=6 {
@@ -100,7 +99,7 @@ fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
 }
 
 #[test]
-#[ignore = "target not met: field critic at σ 0.05, seed 1: figures in docs/CONTROLLERS.md §3b"]
+#[ignore = "target not met: field critic 6/12 (crill-mlp), 8/12 (merge-v1) at σ 0.05, seed 1 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_9_of_12_at_sigma_005_seed_1() {
     let r = run_merge(board_world(0.05), 1, "field");
     for v in &r.variants {
@@ -117,6 +116,27 @@ fn field_critic_run_restored_from_checkpoints_equals_the_unfaulted_run() {
         host_sim::link::layout::fit_odometry(&world, &mut config).expect("absolute robot");
         restore::assert_restored_run_equals_unfaulted(&world, kind, config);
     }
+}
+
+#[test]
+fn field_critic_reads_the_light_pairs_of_the_nesw_robot_only() {
+    let world = World::load(board_world(0.02)).expect("board world");
+    let mut config = ControllerConfig::default();
+    config.critic.mode = CriticMode::Field;
+    config.critic.field.baseline = 0.0;
+    host_sim::link::layout::fit_odometry(&world, &mut config).expect("absolute robot");
+    assert_eq!(config.critic.field.baseline, 12.0, "2 × radius 6");
+    // Light sensors in another order: the pairs are not used.
+    let text = std::fs::read_to_string(board_world(0.02)).expect("world text");
+    let swapped = text
+        .replace("sensor light   0", "sensor light 999")
+        .replace("sensor light 180", "sensor light   0")
+        .replace("sensor light 999", "sensor light 180");
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("issue-14-swapped-lights.world");
+    std::fs::write(&path, swapped).expect("write");
+    let world = World::load(&path).expect("swapped world");
+    host_sim::link::layout::fit_odometry(&world, &mut config).expect("absolute robot");
+    assert_eq!(config.critic.field.baseline, 0.0);
 }
 
 #[test]
@@ -142,6 +162,8 @@ fn field_keys_are_validated_with_their_range() {
     assert_eq!(cfg.critic.field.k, 1.5);
     let e = ConfigOverrides::parse(&["critic_field_forget=1".into()]).unwrap_err();
     assert!(e.contains("forget") && e.contains("(0, 1)"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_gain_prior=2".into()]).unwrap_err();
+    assert!(e.contains("gain_prior") && e.contains("[0, 1]"), "{e}");
     let e = ConfigOverrides::parse(&["critic_field_raw_k=-1".into()]).unwrap_err();
     assert!(e.contains("raw_k") && e.contains("[0, 100]"), "{e}");
 }

@@ -446,12 +446,21 @@ pub struct FieldCritic {
     /// tick-to-tick change of the reading), in `(0, 1]`; the plain mean of the changes
     /// until there are `1/noise_rate` of them.
     pub noise_rate: f32,
+    /// Distance between opposite light sensors (light sensors 0–3 facing north, east,
+    /// south, west): their differences measure the gradient directly. 0 = use the mean
+    /// reading only; in `[0, 1000]`.
+    pub baseline: f32,
+    /// Prior variance of the difference of two opposite sensors' gains, estimated
+    /// on-line with the gradient so that a miscalibrated pair is not read as a
+    /// gradient; 0 = not estimated (taken as equal); in `[0, 1]`.
+    pub gain_prior: f32,
 }
 
 impl Default for FieldCritic {
     /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
-    /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64 (docs/CONTROLLERS.md §3b gives the
+    /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
+    /// 6), `gain_prior` 0 (the gains are not estimated: docs/CONTROLLERS.md §3b gives the
     /// measurements).
     fn default() -> Self {
         FieldCritic {
@@ -462,6 +471,8 @@ impl Default for FieldCritic {
             change_k: 6.0,
             raw_k: 2.0,
             noise_rate: 0.015_625,
+            baseline: 12.0,
+            gain_prior: 0.0,
         }
     }
 }

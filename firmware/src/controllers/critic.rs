@@ -217,7 +217,7 @@ pub enum CriticConfigError {
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
     /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k` in
-    /// `[0, 100]`.
+    /// `[0, 100]`, `baseline` in `[0, 1000]`, `gain_prior` in `[0, 1]`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
     FieldMove(usize, u8),
@@ -240,6 +240,12 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
             return Err(CriticConfigError::Field(name, v));
         }
     }
+    if !(c.baseline.is_finite() && (0.0..=MAX_BASELINE).contains(&c.baseline)) {
+        return Err(CriticConfigError::Field("baseline", c.baseline));
+    }
+    if !(c.gain_prior.is_finite() && (0.0..=1.0).contains(&c.gain_prior)) {
+        return Err(CriticConfigError::Field("gain_prior", c.gain_prior));
+    }
     for (name, v) in [("k", c.k), ("change_k", c.change_k), ("raw_k", c.raw_k)] {
         if !(v.is_finite() && (0.0..=MAX_NOISE_K).contains(&v)) {
             return Err(CriticConfigError::Field(name, v));
@@ -247,6 +253,9 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     }
     Ok(())
 }
+
+/// Largest accepted `field.baseline`.
+pub const MAX_BASELINE: f32 = 1000.0;
 
 /// Largest accepted `robust.light_k` / `robust.range_k`.
 pub const MAX_NOISE_K: f32 = 100.0;
@@ -279,6 +288,8 @@ impl fmt::Display for CriticConfigError {
                 let range = match *name {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
+                    "gain_prior" => "[0, 1]",
+                    "baseline" => "[0, 1000]",
                     _ => "[0, 100]",
                 };
                 write!(f, "critic field {name} {v} is not a number in {range}")
@@ -540,6 +551,8 @@ impl Critic {
                 change_k: 0.0,
                 raw_k: 0.0,
                 noise_rate: 0.0,
+                baseline: 0.0,
+                gain_prior: 0.0,
             },
         },
         range_params: TrackParams {
@@ -594,9 +607,7 @@ impl Critic {
             }
             if self.cfg.mode == CriticMode::Field {
                 next.field = FieldTrack::ZERO;
-                if let Some(z) = combine(Combine::Mean, now.light()) {
-                    next.field.step(&self.cfg.field, None, z);
-                }
+                next.field.step(&self.cfg.field, None, now.light());
             }
             next.samples = 0;
             None
@@ -644,14 +655,11 @@ impl Critic {
         now: &Inputs,
         contact: bool,
     ) -> Signal {
-        let Some(z) = combine(Combine::Mean, now.light()) else {
-            return Signal::Neutral;
-        };
         let delta = match prev.action {
             Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
             _ => None,
         };
-        Signal::from_sign(next.field.step(&self.cfg.field, delta, z))
+        Signal::from_sign(next.field.step(&self.cfg.field, delta, now.light()))
     }
 
     /// [`CriticMode::Robust`]'s range and light verdicts on the move from `prev` to
@@ -805,17 +813,17 @@ impl Persist for Critic {
 }
 
 /// Checkpoint words of [`CriticMode::Field`]'s state (all 0 in the other modes): the
-/// estimate `a, g_east, g_north`, the covariance's 6 words, the noise scale, the
+/// estimate `a, g_east, g_north, b_ew, b_ns`, the covariance's 25 words (row by row), the noise scale, the
 /// previous reading, then one word: samples (bits 0–15), started (16), an action
 /// known (17), the action (24–31).
-const FIELD_WORDS: u32 = 12;
+const FIELD_WORDS: u32 = 33;
 
 /// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
 /// readings in `[0, 1]` produce, small enough that every product stays finite.
 const FIELD_WORD_MAX: f32 = 1.0e6;
 
 fn save_field(s: &mut Saver<'_>, t: &FieldTrack, action: Option<u8>) {
-    for v in t.theta.iter().chain(t.p.iter()) {
+    for v in t.theta.iter().chain(t.p.iter().flatten()) {
         s.f32(*v);
     }
     s.f32(t.noise);
@@ -828,7 +836,7 @@ fn save_field(s: &mut Saver<'_>, t: &FieldTrack, action: Option<u8>) {
 }
 
 fn load_field(l: &mut Loader<'_>, t: &mut FieldTrack, action: &mut Option<u8>) {
-    for v in t.theta.iter_mut().chain(t.p.iter_mut()) {
+    for v in t.theta.iter_mut().chain(t.p.iter_mut().flatten()) {
         l.f32_in(v, -FIELD_WORD_MAX, FIELD_WORD_MAX);
     }
     l.f32_in(&mut t.noise, 0.0, 1.0);

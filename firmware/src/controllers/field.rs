@@ -1,7 +1,10 @@
 //! The light-field estimate of [`CriticMode::Field`](protocol::CriticMode::Field)
 //! (docs/CONTROLLERS.md §3b): a Kalman filter of the mean light reading at the robot
 //! (`a`) and of its gradient (`g`, per unit of travel), carried along the robot's own
-//! moves and corrected by every new reading.
+//! moves and corrected by every new reading — the mean of the light sensors and, with
+//! `baseline` > 0, the differences of the opposite pairs (east − west, north − south),
+//! which measure the gradient directly. Two more states, the pairs' gain differences
+//! `b`, are estimated with it when `gain_prior` > 0 (off by default).
 //!
 //! Per tick, with the executed move `Δ` (a unit vector from the motor code's compass
 //! octant, [`protocol::FieldCritic::moves`]; zero when the robot touches something,
@@ -12,7 +15,9 @@
 //!    the forgetting stops once the gradient's variance reaches `gradient_prior`);
 //! 3. a field change (a light went out and the next came on): if the innovation
 //!    `(z − a)² > change_k² · (P_aa + R)`, the estimate restarts at `z` — no verdict;
-//! 4. update with the scalar measurement `z` of `a`;
+//! 4. update with the mean reading `z` (a measurement of `a`), then with each pair
+//!    difference `z_e − z_w = baseline·g_east + b_ew·a` (variance `8R`), skipping a
+//!    pair with a saturated sensor;
 //! 5. the verdict on the move: if the raw change `(z_t − z_{t−1})² > raw_k² · 2R`, its
 //!    sign (near a light one move is visible above the noise); else the predicted
 //!    change `d = g·Δ` against its variance `v = Δᵀ P_g Δ`: reward if `d² > k² v` and
@@ -49,16 +54,25 @@ pub fn displacement(moves: &[u8; 8], code: u8) -> Option<(f32, f32)> {
     OCTANTS.get(usize::from(octant)).copied()
 }
 
+/// Number of estimated quantities: `a`, `g_east`, `g_north`, `b_ew`, `b_ns`.
+pub const STATES: usize = 5;
+
+/// A light sensor reading at least this is taken as saturated (a light clamps at 1):
+/// a pair with one is not used for the gradient.
+pub const SATURATED: f32 = 0.95;
+
 /// The estimate (part of the critic's memory and checkpoint).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FieldTrack {
-    /// `[a, g_east, g_north]`.
-    pub theta: [f32; 3],
-    /// The covariance, upper triangle: `[P_aa, P_ae, P_an, P_ee, P_en, P_nn]`.
-    pub p: [f32; 6],
-    /// Running mean of `|z_t − z_{t−1}|`.
+    /// `[a, g_east, g_north, b_ew, b_ns]`: the mean reading at the robot, its gradient
+    /// per unit of travel, and the gain differences of the east–west and north–south
+    /// sensor pairs.
+    pub theta: [f32; STATES],
+    /// The covariance (symmetric).
+    pub p: [[f32; STATES]; STATES],
+    /// Running mean of `|z_t − z_{t−1}|` of the mean reading.
     pub noise: f32,
-    /// The previous reading `z_{t−1}`.
+    /// The previous mean reading `z_{t−1}`.
     pub prev: f32,
     /// Changes seen (saturating): the noise estimate is their plain mean until
     /// `1/noise_rate`.
@@ -70,33 +84,52 @@ pub struct FieldTrack {
 impl FieldTrack {
     /// No reading yet.
     pub const ZERO: FieldTrack = FieldTrack {
-        theta: [0.0; 3],
-        p: [0.0; 6],
+        theta: [0.0; STATES],
+        p: [[0.0; STATES]; STATES],
         noise: 0.0,
         prev: 0.0,
         samples: 0,
         started: false,
     };
 
-    /// Starts (or restarts) at reading `z` with no knowledge of the gradient; the noise
-    /// estimate is kept unless `forget_noise`.
-    fn restart(&mut self, z: f32, cfg: &FieldCritic, var_a: f32, forget_noise: bool) {
-        self.theta = [z, 0.0, 0.0];
-        self.p = [var_a, 0.0, 0.0, cfg.gradient_prior, 0.0, cfg.gradient_prior];
-        self.prev = z;
+    /// Starts at reading `z` with no knowledge of the gradient or the gains.
+    fn start(&mut self, z: f32, cfg: &FieldCritic) {
+        *self = FieldTrack::ZERO;
+        self.set(3, 3, cfg.gain_prior);
+        self.set(4, 4, cfg.gain_prior);
+        self.restart(z, cfg, 1.0);
         self.started = true;
-        if forget_noise {
-            self.noise = 0.0;
-            self.samples = 0;
-        }
     }
 
-    /// One tick: the move `delta` (`None`: the robot did not translate) and the new
-    /// mean reading `z`. Returns the verdict on the move as a sign (see the module docs):
-    /// +1 reward, −1 punish, 0 neutral.
-    pub fn step(&mut self, cfg: &FieldCritic, delta: Option<(f32, f32)>, z: f32) -> i32 {
+    /// Restarts the field at reading `z` (a light changed): `a` and `g` forget, the
+    /// gain differences (properties of the sensors) and the noise scale are kept.
+    fn restart(&mut self, z: f32, cfg: &FieldCritic, var_a: f32) {
+        self.set_theta(0, z);
+        self.set_theta(1, 0.0);
+        self.set_theta(2, 0.0);
+        for (i, row) in self.p.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                if i < 3 || j < 3 {
+                    *v = 0.0;
+                }
+            }
+        }
+        self.set(0, 0, var_a);
+        self.set(1, 1, cfg.gradient_prior);
+        self.set(2, 2, cfg.gradient_prior);
+        self.prev = z;
+    }
+
+    /// One tick: the move `delta` (`None`: the robot did not translate) and the light
+    /// readings `sensors` (north, east, south, west when `baseline` > 0; any number
+    /// otherwise: only their mean is used). Returns the verdict on the move as a sign
+    /// (see the module docs): +1 reward, −1 punish, 0 neutral.
+    pub fn step(&mut self, cfg: &FieldCritic, delta: Option<(f32, f32)>, sensors: &[f32]) -> i32 {
+        let Some(z) = mean(sensors) else {
+            return 0;
+        };
         if !self.started {
-            self.restart(z, cfg, 1.0, true);
+            self.start(z, cfg);
             return 0;
         }
         let raw = z - self.prev;
@@ -107,18 +140,21 @@ impl FieldTrack {
         let r = (core::f32::consts::PI / 4.0 * self.noise * self.noise).max(MIN_VARIANCE);
         let (dx, dy) = delta.unwrap_or((0.0, 0.0));
         self.predict(cfg, dx, dy);
-        let innovation = z - self.theta[0];
-        let s = self.p[0] + r;
+        let innovation = z - self.theta_at(0);
+        let s = self.at(0, 0) + r;
         if cfg.change_k > 0.0
             && self.samples > WARM_UP
             && innovation * innovation > cfg.change_k * cfg.change_k * s
         {
-            self.restart(z, cfg, r, false);
+            self.restart(z, cfg, r);
             return 0;
         }
-        self.correct(innovation, s);
-        if !(self.theta.iter().all(|x| x.is_finite()) && self.p.iter().all(|x| x.is_finite())) {
-            self.restart(z, cfg, r, true);
+        self.update([1.0, 0.0, 0.0, 0.0, 0.0], z, r);
+        self.update_pairs(cfg, sensors, r);
+        if !(self.theta.iter().all(|x| x.is_finite())
+            && self.p.iter().flatten().all(|x| x.is_finite()))
+        {
+            self.start(z, cfg);
             return 0;
         }
         if delta.is_none() {
@@ -127,58 +163,142 @@ impl FieldTrack {
         if cfg.raw_k > 0.0 && raw * raw > cfg.raw_k * cfg.raw_k * 2.0 * r {
             return i32::from(raw > 0.0) - i32::from(raw < 0.0);
         }
-        let [_, ge, gn] = self.theta;
-        let [_, _, _, pee, pen, pnn] = self.p;
+        self.verdict(cfg.k, dx, dy)
+    }
+
+    /// Step 5's model verdict on a move `(dx, dy)`: the predicted change against its
+    /// deviation.
+    fn verdict(&self, k: f32, dx: f32, dy: f32) -> i32 {
+        let [_, ge, gn, _, _] = self.theta;
+        let [_, [_, pee, pen, _, _], [_, _, pnn, _, _], _, _] = self.p;
         let d = ge * dx + gn * dy;
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
-        if d * d > cfg.k * cfg.k * v {
+        if d * d > k * k * v {
             i32::from(d > 0.0) - i32::from(d < 0.0)
         } else {
             0
         }
     }
 
-    /// Step 2: shift the estimate by the move and forget.
-    fn predict(&mut self, cfg: &FieldCritic, dx: f32, dy: f32) {
-        let [a, ge, gn] = self.theta;
-        let [paa, pae, pan, pee, pen, pnn] = self.p;
-        self.theta[0] = a + ge * dx + gn * dy;
-        let mut q = [
-            paa + 2.0 * dx * pae
-                + 2.0 * dy * pan
-                + dx * dx * pee
-                + 2.0 * dx * dy * pen
-                + dy * dy * pnn,
-            pae + dx * pee + dy * pen,
-            pan + dx * pen + dy * pnn,
-            pee,
-            pen,
-            pnn,
-        ];
-        if pee + pnn < 2.0 * cfg.gradient_prior {
-            // `forget` < 1 (validated), so `1 − forget` > 0.
-            let keep = 1.0 - cfg.forget;
-            q.iter_mut().for_each(|v| *v /= keep);
+    /// The opposite pairs' differences as measurements of the gradient:
+    /// `z_e − z_w = baseline·g_east + b_ew·a` (and north–south), each of variance `8R`
+    /// (two sensors, each of four times the mean's variance).
+    fn update_pairs(&mut self, cfg: &FieldCritic, sensors: &[f32], r: f32) {
+        let [n, e, s, w] = match sensors {
+            [n, e, s, w] if cfg.baseline > 0.0 => [*n, *e, *s, *w],
+            _ => return,
+        };
+        let a = self.theta_at(0);
+        if e < SATURATED && w < SATURATED {
+            self.update([0.0, cfg.baseline, 0.0, a, 0.0], e - w, 8.0 * r);
         }
-        self.p = q;
+        if n < SATURATED && s < SATURATED {
+            self.update([0.0, 0.0, cfg.baseline, 0.0, a], n - s, 8.0 * r);
+        }
     }
 
-    /// Step 4: the Kalman update with innovation `e` and its variance `s` (> 0).
-    fn correct(&mut self, e: f32, s: f32) {
-        let [paa, pae, pan, pee, pen, pnn] = self.p;
-        let k = [paa / s, pae / s, pan / s];
-        for (t, k) in self.theta.iter_mut().zip(k) {
-            *t += k * e;
+    /// Step 2: shift the estimate by the move and forget (the field's part only).
+    fn predict(&mut self, cfg: &FieldCritic, dx: f32, dy: f32) {
+        let [a, ge, gn, _, _] = self.theta;
+        self.set_theta(0, a + ge * dx + gn * dy);
+        // P ← T P Tᵀ with T = I + (row 0: dx at column 1, dy at column 2).
+        let row0: [f32; STATES] =
+            core::array::from_fn(|j| self.at(0, j) + dx * self.at(1, j) + dy * self.at(2, j));
+        let p00 = row0[0] + dx * row0[1] + dy * row0[2];
+        for (j, v) in row0.iter().enumerate() {
+            if let Some(x) = self.p[0].get_mut(j) {
+                *x = *v;
+            }
+            if let Some(x) = self.p.get_mut(j).and_then(|r| r.first_mut()) {
+                *x = *v;
+            }
         }
-        self.p = [
-            paa - k[0] * paa,
-            pae - k[0] * pae,
-            pan - k[0] * pan,
-            pee - k[1] * pae,
-            pen - k[1] * pan,
-            pnn - k[2] * pan,
-        ];
+        self.set(0, 0, p00);
+        if self.at(1, 1) + self.at(2, 2) < 2.0 * cfg.gradient_prior {
+            // `forget` < 1 (validated): the factor is finite and > 1. Scaling rows and
+            // columns of the field's part by `f` keeps P symmetric positive semi-definite.
+            let f = 1.0 / (1.0 - cfg.forget);
+            let half = sqrt_approx(f);
+            for (i, row) in self.p.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    match (i < 3, j < 3) {
+                        (true, true) => *v *= f,
+                        (true, false) | (false, true) => *v *= half,
+                        (false, false) => {}
+                    }
+                }
+            }
+        }
     }
+
+    /// `P[i][j]` (0 outside the matrix).
+    fn at(&self, i: usize, j: usize) -> f32 {
+        self.p.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0)
+    }
+
+    /// Sets `P[i][j]` (nothing outside the matrix).
+    fn set(&mut self, i: usize, j: usize, v: f32) {
+        if let Some(x) = self.p.get_mut(i).and_then(|r| r.get_mut(j)) {
+            *x = v;
+        }
+    }
+
+    /// `θ[i]` (0 outside).
+    fn theta_at(&self, i: usize) -> f32 {
+        self.theta.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// Sets `θ[i]` (nothing outside).
+    fn set_theta(&mut self, i: usize, v: f32) {
+        if let Some(x) = self.theta.get_mut(i) {
+            *x = v;
+        }
+    }
+
+    /// A scalar Kalman update: measurement `y = h·θ + noise` of variance `r`.
+    fn update(&mut self, h: [f32; STATES], y: f32, r: f32) {
+        let ph: [f32; STATES] =
+            core::array::from_fn(|i| dot(self.p.get(i).unwrap_or(&[0.0; STATES]), &h));
+        let s = dot(&h, &ph) + r;
+        if !(s > 0.0 && s.is_finite()) {
+            return;
+        }
+        let e = y - dot(&h, &self.theta);
+        for (t, k) in self.theta.iter_mut().zip(ph.iter()) {
+            *t += k / s * e;
+        }
+        for (row, ki) in self.p.iter_mut().zip(ph.iter()) {
+            for (v, kj) in row.iter_mut().zip(ph.iter()) {
+                *v -= ki * kj / s;
+            }
+        }
+    }
+}
+
+fn dot(a: &[f32; STATES], b: &[f32; STATES]) -> f32 {
+    a.iter().zip(b.iter()).map(|(x, y)| x * y).sum()
+}
+
+/// The mean of `xs` (`None` when empty).
+fn mean(xs: &[f32]) -> Option<f32> {
+    if xs.is_empty() {
+        return None;
+    }
+    // At most `protocol::MAX_LIGHT` readings: the cast is exact.
+    #[allow(clippy::cast_precision_loss)]
+    let n = xs.len() as f32;
+    Some(xs.iter().sum::<f32>() / n)
+}
+
+/// `√x` for `x` in `[1, 2]` (the forgetting factor), by three Newton steps from 1:
+/// exact to f32 rounding there, and no `sqrt` (absent in `core` on a board without an FPU
+/// library).
+fn sqrt_approx(x: f32) -> f32 {
+    let mut y = 1.0f32;
+    for _ in 0..4 {
+        y = 0.5 * (y + x / y);
+    }
+    y
 }
 
 /// Ticks after a start before a field change is looked for (the noise estimate is
@@ -196,16 +316,20 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    /// A light of strength 400 at `(lx, ly)`, read by a robot at `(x, y)` as `400/d²`
-    /// clamped to 1, plus Gaussian noise σ.
-    fn reading(x: f32, y: f32, lx: f32, ly: f32, sigma: f32, rng: &mut Rng) -> f32 {
-        let d2 = (x - lx).powi(2) + (y - ly).powi(2);
-        let clean = (400.0 / d2.max(1.0)).min(1.0);
-        // Box–Muller from two uniforms.
-        let u1 = rng.uniform_f32(1e-7, 1.0);
-        let u2 = rng.uniform_f32(0.0, 1.0);
-        let n = (-2.0 * u1.ln()).sqrt() * (core::f32::consts::TAU * u2).cos();
-        (clean + sigma * n).clamp(0.0, 1.0)
+    /// The four light sensors (north, east, south, west, 6 units out) of a robot at
+    /// `(x, y)` reading a light of strength 400 at `(lx, ly)`: `400/d²` clamped to 1,
+    /// plus Gaussian noise σ.
+    fn reading(x: f32, y: f32, lx: f32, ly: f32, sigma: f32, rng: &mut Rng) -> [f32; 4] {
+        let offsets = [(0.0, 6.0), (6.0, 0.0), (0.0, -6.0), (-6.0, 0.0)];
+        offsets.map(|(ox, oy)| {
+            let d2 = (x + ox - lx).powi(2) + (y + oy - ly).powi(2);
+            let clean = (400.0 / d2.max(1.0)).min(1.0);
+            // Box–Muller from two uniforms.
+            let u1 = rng.uniform_f32(1e-7, 1.0);
+            let u2 = rng.uniform_f32(0.0, 1.0);
+            let n = (-2.0 * u1.ln()).sqrt() * (core::f32::consts::TAU * u2).cos();
+            (clean + sigma * n).clamp(0.0, 1.0)
+        })
     }
 
     /// Drives a robot along `path` codes from `(x, y)`; returns (correct, wrong) verdicts
@@ -216,7 +340,11 @@ mod tests {
         let mut t = FieldTrack::ZERO;
         let (mut x, mut y) = start;
         let (mut ok, mut bad) = (0, 0);
-        t.step(&cfg, None, reading(x, y, light.0, light.1, sigma, &mut rng));
+        t.step(
+            &cfg,
+            None,
+            &reading(x, y, light.0, light.1, sigma, &mut rng),
+        );
         for i in 0..ticks {
             // A wandering robot: runs of 20 ticks in one of the 8 codes.
             let code = u8::try_from((i / 20 * 5) % 8).unwrap();
@@ -227,7 +355,7 @@ mod tests {
             y += dy;
             let after = ((x - light.0).powi(2) + (y - light.1).powi(2)).sqrt();
             let z = reading(x, y, light.0, light.1, sigma, &mut rng);
-            match t.step(&cfg, delta, z) {
+            match t.step(&cfg, delta, &z) {
                 1 if after < before => ok += 1,
                 -1 if after > before => ok += 1,
                 0 => {}
@@ -258,10 +386,14 @@ mod tests {
         let mut rng = Rng::new(3);
         for _ in 0..50 {
             let z = 0.5 + 0.001 * rng.uniform_f32(-1.0, 1.0);
-            t.step(&cfg, displacement(&cfg.moves, 4), z);
+            t.step(&cfg, displacement(&cfg.moves, 4), &[z]);
         }
-        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), 0.01), 0);
-        assert_eq!(t.theta, [0.01, 0.0, 0.0], "restarted at the new reading");
+        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), &[0.01]), 0);
+        assert_eq!(
+            t.theta[..3],
+            [0.01, 0.0, 0.0],
+            "restarted at the new reading"
+        );
     }
 
     #[test]
@@ -269,17 +401,47 @@ mod tests {
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
         for z in [0.0, 1.0, 0.0, 1.0, f32::MAX, 0.0, 1.0] {
-            assert_eq!(t.step(&cfg, None, z.min(1.0)), 0);
+            assert_eq!(t.step(&cfg, None, &[z.min(1.0); 4]), 0);
         }
         for i in 0..10_000u32 {
             let z = if i % 2 == 0 { 0.0 } else { 1.0 };
+            let sensors = [z, 1.0 - z, z, 0.5];
             t.step(
                 &cfg,
                 displacement(&cfg.moves, u8::try_from(i % 8).unwrap()),
-                z,
+                &sensors,
             );
-            assert!(t.theta.iter().chain(t.p.iter()).all(|v| v.is_finite()));
+            assert!(
+                t.theta
+                    .iter()
+                    .chain(t.p.iter().flatten())
+                    .all(|v| v.is_finite())
+            );
         }
+    }
+
+    #[test]
+    fn opposite_sensors_give_the_gradient_without_moving() {
+        // A light 50 units east: with the robot standing still, only the sensor pairs
+        // can tell where it is; the estimate's gradient must point east.
+        let cfg = FieldCritic::default();
+        let mut t = FieldTrack::ZERO;
+        let mut rng = Rng::new(5);
+        for _ in 0..100 {
+            t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
+        }
+        let [_, ge, gn, _, _] = t.theta;
+        assert!(ge > 0.0 && ge > 4.0 * gn.abs(), "gradient ({ge}, {gn})");
+        // Without the pairs (baseline 0) nothing is learned about the gradient.
+        let flat = FieldCritic {
+            baseline: 0.0,
+            ..cfg
+        };
+        let mut u = FieldTrack::ZERO;
+        for _ in 0..100 {
+            u.step(&flat, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
+        }
+        assert_eq!(u.theta[1..3], [0.0, 0.0]);
     }
 
     #[test]

@@ -120,7 +120,8 @@ impl ConfigError {
     /// 4 eta_punish, 5 init_weight, 6 momentum, 7 gamma; critic robust: 8 light_fast,
     /// 9 light_slow, 10 light_k, 11 range_fast, 12 range_slow, 13 range_k,
     /// 14 noise_rate, 15 noise_floor; critic field: 16 moves, 17 forget,
-    /// 18 gradient_prior, 19 k, 20 change_k, 21 raw_k, 22 noise_rate.
+    /// 18 gradient_prior, 19 k, 20 change_k, 21 raw_k, 22 noise_rate, 23 baseline,
+    /// 24 gain_prior.
     pub fn fault(&self) -> (FaultCode, u32) {
         let detail = match self {
             ConfigError::Critic(CriticConfigError::RangeThreshold(_)) => 1,
@@ -147,7 +148,9 @@ impl ConfigError {
                 "k" => 19,
                 "change_k" => 20,
                 "raw_k" => 21,
-                _ => 22,
+                "noise_rate" => 22,
+                "baseline" => 23,
+                _ => 24,
             },
             ConfigError::EtaReward(_) => 3,
             ConfigError::EtaPunish(_) => 4,

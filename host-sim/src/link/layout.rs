@@ -92,7 +92,31 @@ pub fn fit_odometry(world: &World, config: &mut ControllerConfig) -> Result<(), 
     for (code, octant) in (0u8..).zip(config.critic.field.moves.iter_mut()) {
         *octant = absolute_octant(code);
     }
+    config.critic.field.baseline = light_baseline(world);
     Ok(())
+}
+
+/// The distance between opposite light sensors when the robot's light sensors are
+/// exactly four, facing north, east, south and west in that order (the order the field
+/// critic reads them in); 0 otherwise (the critic then uses their mean only).
+pub fn light_baseline(world: &World) -> f32 {
+    let angles: Vec<f64> = world
+        .robot
+        .sensors
+        .iter()
+        .filter(|s| s.kind == SensorKind::Light)
+        .map(|s| s.angle_deg.rem_euclid(360.0))
+        .collect();
+    let nesw = [0.0, 270.0, 180.0, 90.0];
+    let matches = angles.len() == 4 && angles.iter().zip(nesw).all(|(a, b)| (a - b).abs() < 1e-9);
+    if matches {
+        // A robot radius of at most the world's size: the cast is in range.
+        #[allow(clippy::cast_possible_truncation)]
+        let baseline = (2.0 * world.robot.radius) as f32;
+        baseline
+    } else {
+        0.0
+    }
 }
 
 /// The compass octant (0 = east, counter-clockwise) of absolute code `code`.

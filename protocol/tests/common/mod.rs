@@ -72,6 +72,8 @@ pub fn golden_config() -> ControllerConfig {
                 change_k: 6.0,
                 raw_k: 2.0,
                 noise_rate: 0.015_625,
+                baseline: 12.0,
+                gain_prior: 0.0,
             },
         },
     }
@@ -171,6 +173,8 @@ pub fn largest_messages() -> Vec<Message> {
                 change_k: f32::MAX,
                 raw_k: f32::MAX,
                 noise_rate: f32::MAX,
+                baseline: f32::MAX,
+                gain_prior: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -288,6 +292,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             any::<[u8; 8]>(),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
+            (f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -300,7 +305,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, gnp)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -326,6 +331,8 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     change_k: ck,
                     raw_k: rawk,
                     noise_rate: fnr,
+                    baseline: bl,
+                    gain_prior: gnp,
                 },
             },
         );
