@@ -64,13 +64,13 @@ fn successes(r: &Report) -> Vec<u32> {
 
 #[test]
 fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
-    // Measured (seed 1): thesis 0/12, 0/12; field 9/12 crill-mlp, 9/12 merge-v1.
+    // Measured (seed 1): thesis 0/12, 0/12; field 10/12 crill-mlp, 11/12 merge-v1.
     let thesis = run_merge(board_world(0.02), 1, "thesis");
     let field = run_merge(board_world(0.02), 1, "field");
     let (t, f) = (successes(&thesis), successes(&field));
     eprintln!("σ 0.02 board model, seed 1: thesis {t:?}, field {f:?} (crill-mlp, merge-v1)");
     assert!(t.iter().sum::<u32>() <= 1, "thesis critic: {t:?}");
-    assert!(f.iter().all(|s| *s >= 6), "field critic: {f:?} of 12 each");
+    assert!(f.iter().all(|s| *s >= 8), "field critic: {f:?} of 12 each");
 }
 
 #[test]

@@ -454,14 +454,21 @@ pub struct FieldCritic {
     /// on-line with the gradient so that a miscalibrated pair is not read as a
     /// gradient; 0 = not estimated (taken as equal); in `[0, 1]`.
     pub gain_prior: f32,
+    /// Range: weight of the newest reading in each range finder's filter (range
+    /// finders 0–3 facing north, east, south, west); the move is judged against the
+    /// nearest filtered beam's direction. 0 = the thesis' range policy; in `[0, 1]`.
+    pub range_alpha: f32,
+    /// Range: a change of a beam's reading larger than this restarts its filter (the
+    /// beam now hits another object); in `(0, 1]`.
+    pub range_jump: f32,
 }
 
 impl Default for FieldCritic {
     /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
     /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
-    /// 6), `gain_prior` 0 (the gains are not estimated: docs/CONTROLLERS.md §3b gives the
-    /// measurements).
+    /// 6), `gain_prior` 0 (the gains are not estimated), `range_alpha` 0.3, `range_jump` 0.1
+    /// (docs/CONTROLLERS.md §3b gives the measurements).
     fn default() -> Self {
         FieldCritic {
             moves: [5, 3, 6, 4, 0, 2, 7, 1],
@@ -473,6 +480,8 @@ impl Default for FieldCritic {
             noise_rate: 0.015_625,
             baseline: 12.0,
             gain_prior: 0.0,
+            range_alpha: 0.3,
+            range_jump: 0.1,
         }
     }
 }

@@ -217,7 +217,8 @@ pub enum CriticConfigError {
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
     /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k` in
-    /// `[0, 100]`, `baseline` in `[0, 1000]`, `gain_prior` in `[0, 1]`.
+    /// `[0, 100]`, `baseline` in `[0, 1000]`, `gain_prior` and `range_alpha` in `[0, 1]`,
+    /// `range_jump` in `(0, 1]`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
     FieldMove(usize, u8),
@@ -245,6 +246,12 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     }
     if !(c.gain_prior.is_finite() && (0.0..=1.0).contains(&c.gain_prior)) {
         return Err(CriticConfigError::Field("gain_prior", c.gain_prior));
+    }
+    if !(c.range_alpha.is_finite() && (0.0..=1.0).contains(&c.range_alpha)) {
+        return Err(CriticConfigError::Field("range_alpha", c.range_alpha));
+    }
+    if !(c.range_jump.is_finite() && c.range_jump > 0.0 && c.range_jump <= 1.0) {
+        return Err(CriticConfigError::Field("range_jump", c.range_jump));
     }
     for (name, v) in [("k", c.k), ("change_k", c.change_k), ("raw_k", c.raw_k)] {
         if !(v.is_finite() && (0.0..=MAX_NOISE_K).contains(&v)) {
@@ -288,7 +295,8 @@ impl fmt::Display for CriticConfigError {
                 let range = match *name {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
-                    "gain_prior" => "[0, 1]",
+                    "gain_prior" | "range_alpha" => "[0, 1]",
+                    "range_jump" => "(0, 1]",
                     "baseline" => "[0, 1000]",
                     _ => "[0, 100]",
                 };
@@ -347,6 +355,8 @@ struct Memory {
     samples: u16,
     /// [`CriticMode::Field`]: the light field estimate.
     field: FieldTrack,
+    /// [`CriticMode::Field`]: the range finders' filtered beams.
+    range_field: field::RangeTrack,
     /// The motor code executed since this frame ([`Critic::moved`]), if told.
     action: Option<u8>,
 }
@@ -365,6 +375,7 @@ impl Memory {
         light_track: Track::ZERO,
         samples: 0,
         field: FieldTrack::ZERO,
+        range_field: field::RangeTrack::ZERO,
         action: None,
     };
 }
@@ -553,6 +564,8 @@ impl Critic {
                 noise_rate: 0.0,
                 baseline: 0.0,
                 gain_prior: 0.0,
+                range_alpha: 0.0,
+                range_jump: 0.0,
             },
         },
         range_params: TrackParams {
@@ -618,10 +631,25 @@ impl Critic {
                     light_policy(prev.light, light, self.cfg.light_deadband),
                 ),
                 CriticMode::Robust => self.robust_policies(&prev, &mut next),
-                CriticMode::Field => (
-                    range_policy(prev.range, range, self.cfg.range_threshold),
-                    self.field_policy(&prev, &mut next, now, contact),
-                ),
+                CriticMode::Field => {
+                    let delta = match prev.action {
+                        Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
+                        _ => None,
+                    };
+                    let r = next.range_field.step(
+                        &self.cfg.field,
+                        delta,
+                        now.range(),
+                        self.cfg.range_threshold,
+                    );
+                    (
+                        r.map_or_else(
+                            || range_policy(prev.range, range, self.cfg.range_threshold),
+                            Signal::from_sign,
+                        ),
+                        self.field_policy(&prev, &mut next, now, contact),
+                    )
+                }
             };
             Some(Reinforcement {
                 touch: touch_policy(prev.contact, contact),
@@ -771,7 +799,7 @@ impl Persist for Critic {
             s.f32(t.noise);
         }
         s.u32(u32::from(m.samples));
-        save_field(s, &m.field, m.action);
+        save_field(s, &m.field, &m.range_field, m.action);
     }
 
     fn load(&mut self, l: &mut Loader<'_>) {
@@ -808,21 +836,22 @@ impl Persist for Critic {
         m.range = (flags & 4 != 0).then_some(range);
         m.light = (flags & 8 != 0).then_some(light);
         m.selected = SensorType::from_index((flags >> 4) as usize & 3).unwrap_or(SensorType::Light);
-        load_field(l, &mut m.field, &mut m.action);
+        load_field(l, &mut m.field, &mut m.range_field, &mut m.action);
     }
 }
 
 /// Checkpoint words of [`CriticMode::Field`]'s state (all 0 in the other modes): the
 /// estimate `a, g_east, g_north, b_ew, b_ns`, the covariance's 25 words (row by row), the noise scale, the
 /// previous reading, then one word: samples (bits 0–15), started (16), an action
-/// known (17), the action (24–31).
-const FIELD_WORDS: u32 = 33;
+/// known (17), the range beams started (18), the action (24–31); then the four filtered
+/// range beams.
+const FIELD_WORDS: u32 = 37;
 
 /// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
 /// readings in `[0, 1]` produce, small enough that every product stays finite.
 const FIELD_WORD_MAX: f32 = 1.0e6;
 
-fn save_field(s: &mut Saver<'_>, t: &FieldTrack, action: Option<u8>) {
+fn save_field(s: &mut Saver<'_>, t: &FieldTrack, r: &field::RangeTrack, action: Option<u8>) {
     for v in t.theta.iter().chain(t.p.iter().flatten()) {
         s.f32(*v);
     }
@@ -831,11 +860,20 @@ fn save_field(s: &mut Saver<'_>, t: &FieldTrack, action: Option<u8>) {
     let word = u32::from(t.samples)
         | u32::from(t.started) << 16
         | u32::from(action.is_some()) << 17
+        | u32::from(r.started) << 18
         | u32::from(action.unwrap_or(0)) << 24;
     s.u32(word);
+    for b in &r.beams {
+        s.f32(*b);
+    }
 }
 
-fn load_field(l: &mut Loader<'_>, t: &mut FieldTrack, action: &mut Option<u8>) {
+fn load_field(
+    l: &mut Loader<'_>,
+    t: &mut FieldTrack,
+    r: &mut field::RangeTrack,
+    action: &mut Option<u8>,
+) {
     for v in t.theta.iter_mut().chain(t.p.iter_mut().flatten()) {
         l.f32_in(v, -FIELD_WORD_MAX, FIELD_WORD_MAX);
     }
@@ -844,12 +882,17 @@ fn load_field(l: &mut Loader<'_>, t: &mut FieldTrack, action: &mut Option<u8>) {
     let mut word = u32::from(t.samples)
         | u32::from(t.started) << 16
         | u32::from(action.is_some()) << 17
+        | u32::from(r.started) << 18
         | u32::from(action.unwrap_or(0)) << 24;
-    // Bits 18–23 are unused: a word with any of them set is refused.
-    l.u32_within_mask(&mut word, 0xFF03_FFFF);
+    // Bits 19–23 are unused: a word with any of them set is refused.
+    l.u32_within_mask(&mut word, 0xFF07_FFFF);
     t.samples = u16::try_from(word & 0xFFFF).unwrap_or(u16::MAX);
     t.started = word & (1 << 16) != 0;
     *action = (word & (1 << 17) != 0).then(|| u8::try_from(word >> 24).unwrap_or(0));
+    r.started = word & (1 << 18) != 0;
+    for b in &mut r.beams {
+        l.f32_in(b, 0.0, 1.0);
+    }
 }
 
 #[cfg(test)]

@@ -460,3 +460,127 @@ mod tests {
         assert_eq!(displacement(&cfg.moves, 0b011), Some((-1.0, 0.0)));
     }
 }
+
+/// Directions of range finders 0–3 (north, east, south, west) as `(east, north)`.
+const BEAMS: [(f32, f32); 4] = [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)];
+
+/// The range policy of [`CriticMode::Field`](protocol::CriticMode::Field) with
+/// `range_alpha` > 0: each of the four range finders (north, east, south, west)
+/// through an exponential filter (weight `range_alpha` on the newest reading; a change
+/// larger than `range_jump` — a beam that now hits another object — restarts the beam at
+/// its reading), and the move judged against the nearest filtered beam: in the zone
+/// (`range_threshold`, before or after), punish a move towards it, reward one away,
+/// neutral for one across it or no translation. The thesis' own range policy asks the
+/// same question — did the move bring the nearest obstacle closer — of two raw readings,
+/// which noise of the size of one move's change (1/`range_max` a tick) makes a coin
+/// toss.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeTrack {
+    /// The filtered readings of the north, east, south and west beams.
+    pub beams: [f32; 4],
+    /// Whether the beams have a first reading.
+    pub started: bool,
+}
+
+impl RangeTrack {
+    /// No reading yet.
+    pub const ZERO: RangeTrack = RangeTrack {
+        beams: [0.0; 4],
+        started: false,
+    };
+
+    /// One tick: the move `delta` (`None`: no translation) and the range readings.
+    /// Returns the verdict sign, or `None` when this policy does not apply
+    /// (`range_alpha` 0, or not exactly four range finders): the thesis' policy then
+    /// judges.
+    pub fn step(
+        &mut self,
+        cfg: &FieldCritic,
+        delta: Option<(f32, f32)>,
+        readings: &[f32],
+        threshold: f32,
+    ) -> Option<i32> {
+        let z = match readings {
+            [n, e, s, w] if cfg.range_alpha > 0.0 => [*n, *e, *s, *w],
+            _ => return None,
+        };
+        if !self.started {
+            self.beams = z;
+            self.started = true;
+            return Some(0);
+        }
+        let before = self.beams.iter().fold(1.0f32, |a, b| a.min(*b));
+        for (b, zi) in self.beams.iter_mut().zip(z.iter()) {
+            let e = zi - *b;
+            *b = if e.abs() > cfg.range_jump {
+                *zi
+            } else {
+                *b + cfg.range_alpha * e
+            };
+        }
+        let (nearest, now) =
+            self.beams
+                .iter()
+                .zip(BEAMS.iter())
+                .fold(((0.0, 0.0), 2.0f32), |(u, m), (b, dir)| {
+                    if *b < m { (*dir, *b) } else { (u, m) }
+                });
+        let Some((dx, dy)) = delta else {
+            return Some(0);
+        };
+        if before >= threshold && now >= threshold {
+            return Some(0);
+        }
+        // Moving along the beam's direction brings its obstacle closer.
+        let towards = dx * nearest.0 + dy * nearest.1;
+        Some(i32::from(towards < -ACROSS) - i32::from(towards > ACROSS))
+    }
+}
+
+/// A move whose component along the nearest beam is at most this is across it
+/// (neutral).
+pub const ACROSS: f32 = 1e-3;
+
+#[cfg(test)]
+mod range_tests {
+    use super::*;
+
+    #[test]
+    fn range_beams_punish_a_move_towards_the_nearest_obstacle_under_noise() {
+        // A wall 6 units north (0.1 of a 60-unit range), nothing elsewhere; readings
+        // with ±0.02 alternating noise. Moving north is punished, south rewarded, east
+        // (across the beam) neutral — whatever the noise of the last reading.
+        let cfg = FieldCritic::default();
+        let north = displacement(&cfg.moves, 0b101);
+        let south = displacement(&cfg.moves, 0b010);
+        let east = displacement(&cfg.moves, 0b100);
+        let mut t = RangeTrack::ZERO;
+        for i in 0..40 {
+            let n = if i % 2 == 0 { 0.12 } else { 0.08 };
+            let r = [n, 1.0, 1.0, 1.0];
+            let got = t.step(&cfg, north, &r, 0.25);
+            if i > 0 {
+                assert_eq!(got, Some(-1), "tick {i}");
+            }
+            assert_eq!(t.step(&cfg, south, &r, 0.25), Some(1));
+            assert_eq!(t.step(&cfg, east, &r, 0.25), Some(0));
+            assert_eq!(t.step(&cfg, None, &r, 0.25), Some(0));
+        }
+        // Outside the zone: neutral.
+        let far = [0.9, 1.0, 1.0, 1.0];
+        let mut u = RangeTrack::ZERO;
+        for _ in 0..5 {
+            assert_eq!(u.step(&cfg, north, &far, 0.25), Some(0));
+        }
+        // A jump (a new object) restarts the beam at its reading.
+        u.step(&cfg, north, &[0.1, 1.0, 1.0, 1.0], 0.25);
+        assert_eq!(u.beams[0], 0.1);
+        // Off (alpha 0) or another number of beams: the thesis' policy judges.
+        let off = FieldCritic {
+            range_alpha: 0.0,
+            ..cfg
+        };
+        assert_eq!(RangeTrack::ZERO.step(&off, north, &far, 0.25), None);
+        assert_eq!(RangeTrack::ZERO.step(&cfg, north, &[0.5; 3], 0.25), None);
+    }
+}

@@ -93,23 +93,32 @@ pub fn fit_odometry(world: &World, config: &mut ControllerConfig) -> Result<(), 
         *octant = absolute_octant(code);
     }
     config.critic.field.baseline = light_baseline(world);
+    if !sensors_face_nesw(world, SensorKind::Range) {
+        // The range policy's beam directions are north, east, south, west.
+        config.critic.field.range_alpha = 0.0;
+    }
     Ok(())
+}
+
+/// Whether the robot has exactly four sensors of `kind`, facing north, east, south and
+/// west in that order.
+pub fn sensors_face_nesw(world: &World, kind: SensorKind) -> bool {
+    let angles: Vec<f64> = world
+        .robot
+        .sensors
+        .iter()
+        .filter(|s| s.kind == kind)
+        .map(|s| s.angle_deg.rem_euclid(360.0))
+        .collect();
+    let nesw = [0.0, 270.0, 180.0, 90.0];
+    angles.len() == 4 && angles.iter().zip(nesw).all(|(a, b)| (a - b).abs() < 1e-9)
 }
 
 /// The distance between opposite light sensors when the robot's light sensors are
 /// exactly four, facing north, east, south and west in that order (the order the field
 /// critic reads them in); 0 otherwise (the critic then uses their mean only).
 pub fn light_baseline(world: &World) -> f32 {
-    let angles: Vec<f64> = world
-        .robot
-        .sensors
-        .iter()
-        .filter(|s| s.kind == SensorKind::Light)
-        .map(|s| s.angle_deg.rem_euclid(360.0))
-        .collect();
-    let nesw = [0.0, 270.0, 180.0, 90.0];
-    let matches = angles.len() == 4 && angles.iter().zip(nesw).all(|(a, b)| (a - b).abs() < 1e-9);
-    if matches {
+    if sensors_face_nesw(world, SensorKind::Light) {
         // A robot radius of at most the world's size: the cast is in range.
         #[allow(clippy::cast_possible_truncation)]
         let baseline = (2.0 * world.robot.radius) as f32;

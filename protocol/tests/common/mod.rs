@@ -74,6 +74,8 @@ pub fn golden_config() -> ControllerConfig {
                 noise_rate: 0.015_625,
                 baseline: 12.0,
                 gain_prior: 0.0,
+                range_alpha: 0.3,
+                range_jump: 0.1,
             },
         },
     }
@@ -175,6 +177,8 @@ pub fn largest_messages() -> Vec<Message> {
                 noise_rate: f32::MAX,
                 baseline: f32::MAX,
                 gain_prior: f32::MAX,
+                range_alpha: f32::MAX,
+                range_jump: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -292,7 +296,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             any::<[u8; 8]>(),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
-            (f.clone(), f.clone()),
+            (f.clone(), f.clone(), f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -305,7 +309,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, gnp)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, gnp, ra, rj)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -333,6 +337,8 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     noise_rate: fnr,
                     baseline: bl,
                     gain_prior: gnp,
+                    range_alpha: ra,
+                    range_jump: rj,
                 },
             },
         );
