@@ -74,7 +74,7 @@ fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 9/12 (crill-mlp), 9/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 10/12 (crill-mlp), 11/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
     let r = run_merge(board_world(0.02), 1, "field");
     for v in &r.variants {
@@ -83,7 +83,7 @@ fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 44/60 (crill-mlp), 38/60 (merge-v1) at σ 0.02, seeds 2–6 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 53/60 (crill-mlp), 44/60 (merge-v1) at σ 0.02, seeds 2–6 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let mut total = [0u32; 2];
     for seed in 2..=6 {
@@ -99,7 +99,7 @@ fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 6/12 (crill-mlp), 8/12 (merge-v1) at σ 0.05, seed 1 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 9/12 (crill-mlp), 5/12 (merge-v1) at σ 0.05, seed 1 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_9_of_12_at_sigma_005_seed_1() {
     let r = run_merge(board_world(0.05), 1, "field");
     for v in &r.variants {
