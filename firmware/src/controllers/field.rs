@@ -580,7 +580,8 @@ mod range_tests {
             range_alpha: 0.0,
             ..cfg
         };
-        assert_eq!(RangeTrack::ZERO.step(&off, north, &far, 0.25), None);
-        assert_eq!(RangeTrack::ZERO.step(&cfg, north, &[0.5; 3], 0.25), None);
+        let mut v = RangeTrack::ZERO;
+        assert_eq!(v.step(&off, north, &far, 0.25), None);
+        assert_eq!(v.step(&cfg, north, &[0.5; 3], 0.25), None);
     }
 }
