@@ -405,7 +405,8 @@ named_enum! {
         /// The light policy judges a move by the change it makes in an on-line
         /// estimate of the light field around the robot (a Kalman filter of the mean
         /// light reading and its gradient over the robot's own moves, see
-        /// [`FieldCritic`]); touch and range are the thesis' policies.
+        /// [`FieldCritic`]); touch is the thesis' policy, range judges the move against the
+        /// nearest filtered range beam (`range_alpha`).
         Field => "field",
     }
 }

@@ -25,7 +25,8 @@
 //! policy by the change a move makes in an on-line estimate of the light field around
 //! the robot (a Kalman filter over the robot's own moves: [`super::field`],
 //! docs/CONTROLLERS.md §3b); the controller tells the critic each move it executes
-//! ([`Critic::moved`]). Touch and range stay the thesis' policies.
+//! ([`Critic::moved`]). Touch stays the thesis' policy; range, with `range_alpha` > 0, judges
+//! the move against the nearest filtered range beam ([`super::field::RangeTrack`]).
 //!
 //! A type with no sensors in the frame is always neutral. On the first frame after
 //! (re-)initialisation there is no memory: [`Critic::judge`] returns `None`.
