@@ -25,24 +25,19 @@ use protocol::{ControllerConfig, ControllerKind, CriticMode};
 mod flaky;
 #[path = "common/restore.rs"]
 mod restore;
+#[path = "common/worlds.rs"]
+mod worlds;
 
-/// `crill-lights` with the issue's board model at σ, written to a file (as a user
-/// would): Gaussian noise σ, 10-bit ADC and ±10 % gain on light and range.
+/// `crill-lights` with the issue's board model at σ: Gaussian noise σ, 10-bit ADC and
+/// ±10 % gain on light and range.
 fn board_world(sigma: f64) -> PathBuf {
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/crill-lights.world");
-    let text = std::fs::read_to_string(&src).expect("crill-lights.world");
-    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("issue-14-crill-lights-board-{sigma}.world"));
-    let text = format!(
-        "{text}\nnoise light {sigma}\nnoise range {sigma}\nadc light 10\nadc range 10\n\
-         gain light 0.1\ngain range 0.1\n"
-    );
-    // Tests run in parallel and share the file: write a private copy and rename it.
-    let tmp = path
-        .with_extension(format!("{:?}.tmp", std::thread::current().id()).replace(['(', ')'], ""));
-    std::fs::write(&tmp, text).expect("write the board world");
-    std::fs::rename(&tmp, &path).expect("move the board world into place");
-    path
+    worlds::crill_lights_with(
+        &format!("issue-14-crill-lights-board-{sigma}"),
+        &format!(
+            "noise light {sigma}\nnoise range {sigma}\nadc light 10\nadc range 10\n\
+             gain light 0.1\ngain range 0.1"
+        ),
+    )
 }
 
 fn run_merge(world: PathBuf, seed: u64, critic: &str) -> Report {

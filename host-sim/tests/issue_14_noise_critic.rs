@@ -1,13 +1,13 @@
 //! Issue 14, item 2: a critic that tells progress from noise (`--set critic=robust`).
 //!
 //! The Must-show targets run the real experiment (`host-sim experiment merge`) on
-//! `crill-lights` with Gaussian light and range noise. They are NOT met by this
-//! branch's robust critic (0/12 at σ 0.02 and 0.05, like the thesis critic; figures
-//! and the reason in docs/CONTROLLERS.md §3a), so they are `#[ignore]`d with that
-//! reason rather than weakened: `cargo test -p host-sim --test issue_14_noise_critic --
-//! --ignored` runs them and shows the figures. The board model of the issue also has
-//! 10-bit quantisation and ±10 % gain miscalibration, which were not available on this
-//! branch; the worlds here have the noise only (an easier case).
+//! `crill-lights` with Gaussian light and range noise. They are NOT met by the robust
+//! critic (0/12 at σ 0.02 and 0.05, like the thesis critic; figures and the reason in
+//! docs/CONTROLLERS.md §3a), so they are `#[ignore]`d with that reason rather than
+//! weakened: `cargo test -p host-sim --test issue_14_noise_critic -- --ignored` runs
+//! them and shows the figures. The worlds here have the noise only (an easier case than
+//! the issue's board model, which `issue_14_field_critic.rs` tests with the field
+//! critic of §3b).
 //!
 //! What does hold and is guarded: the robust critic quiets the light critic under noise
 //! (it punishes far less often than the thesis critic's coin toss), a run with the
@@ -26,21 +26,16 @@ use protocol::{ControllerConfig, ControllerKind, CriticMode};
 mod flaky;
 #[path = "common/restore.rs"]
 mod restore;
+#[path = "common/worlds.rs"]
+mod worlds;
 
-/// `crill-lights` with light and range noise σ, written to a file (as a user would).
+/// `crill-lights` with light and range noise σ (Gaussian only; the issue's board model,
+/// with quantisation and gain, is in `issue_14_field_critic.rs`).
 fn noisy_world(sigma: f64) -> PathBuf {
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/crill-lights.world");
-    let text = std::fs::read_to_string(&src).expect("crill-lights.world");
-    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("issue-14-crill-lights-noise-{sigma}.world"));
-    let text = format!("{text}\nnoise light {sigma}\nnoise range {sigma}\n");
-    // Tests run in parallel and share the file: write a private copy and rename it
-    // into place, so a reader never sees a half-written world.
-    let tmp = path
-        .with_extension(format!("{:?}.tmp", std::thread::current().id()).replace(['(', ')'], ""));
-    std::fs::write(&tmp, text).expect("write the noisy world");
-    std::fs::rename(&tmp, &path).expect("move the noisy world into place");
-    path
+    worlds::crill_lights_with(
+        &format!("issue-14-crill-lights-noise-{sigma}"),
+        &format!("noise light {sigma}\nnoise range {sigma}"),
+    )
 }
 
 fn run_merge(sigma: f64, seed: u64, critic: &str) -> Report {
