@@ -354,10 +354,6 @@ struct Memory {
     /// [`CriticMode::Robust`]: tick-to-tick changes seen so far (saturating at
     /// [`MAX_SAMPLES`]): the noise estimate is their plain mean until `1/noise_rate`.
     samples: u16,
-    /// [`CriticMode::Field`]: the light field estimate.
-    field: FieldTrack,
-    /// [`CriticMode::Field`]: the range finders' filtered beams.
-    range_field: field::RangeTrack,
     /// The motor code executed since this frame ([`Critic::moved`]), if told.
     action: Option<u8>,
 }
@@ -375,8 +371,6 @@ impl Memory {
         range_track: Track::ZERO,
         light_track: Track::ZERO,
         samples: 0,
-        field: FieldTrack::ZERO,
-        range_field: field::RangeTrack::ZERO,
         action: None,
     };
 }
@@ -474,6 +468,20 @@ impl Track {
     }
 }
 
+/// [`CriticMode::Field`]'s state: the light field estimate and the filtered range beams.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FieldState {
+    light: FieldTrack,
+    range: field::RangeTrack,
+}
+
+impl FieldState {
+    const ZERO: FieldState = FieldState {
+        light: FieldTrack::ZERO,
+        range: field::RangeTrack::ZERO,
+    };
+}
+
 /// The critic (see the module docs). Size: [`Critic::STATE_BYTES`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Critic {
@@ -483,6 +491,9 @@ pub struct Critic {
     /// [`CriticMode::Robust`]: the light policy's.
     light_params: TrackParams,
     memory: Memory,
+    /// [`CriticMode::Field`]'s estimates, kept out of `memory` (which `judge` copies
+    /// every tick) and updated in place.
+    field: FieldState,
 }
 
 impl Critic {
@@ -532,6 +543,7 @@ impl Critic {
             range_params: TrackParams::new(r.range_fast, r.range_slow, r.range_k),
             light_params: TrackParams::new(r.light_fast, r.light_slow, r.light_k),
             memory: Memory::default(),
+            field: FieldState::ZERO,
         })
     }
 
@@ -583,6 +595,7 @@ impl Critic {
             selected: SensorType::Touch,
             ..Memory::EMPTY
         },
+        field: FieldState::ZERO,
     };
 
     /// The configuration in use.
@@ -593,6 +606,7 @@ impl Critic {
     /// Forgets the previous frame (the next `judge` returns `None`).
     pub fn reset(&mut self) {
         self.memory = Memory::default();
+        self.field = FieldState::ZERO;
     }
 
     /// Whether the critic has a previous frame to compare with.
@@ -620,8 +634,8 @@ impl Critic {
                 next.light_track = Track::start(light);
             }
             if self.cfg.mode == CriticMode::Field {
-                next.field = FieldTrack::ZERO;
-                next.field.step(&self.cfg.field, None, now.light());
+                self.field = FieldState::ZERO;
+                self.field.light.step(&self.cfg.field, None, now.light());
             }
             next.samples = 0;
             None
@@ -633,23 +647,27 @@ impl Critic {
                 ),
                 CriticMode::Robust => self.robust_policies(&prev, &mut next),
                 CriticMode::Field => {
+                    // A move translates the robot by its code's unit displacement unless
+                    // there is a contact now (a blocked move).
                     let delta = match prev.action {
                         Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
                         _ => None,
                     };
-                    let r = next.range_field.step(
-                        &self.cfg.field,
-                        delta,
-                        now.range(),
-                        self.cfg.range_threshold,
-                    );
-                    (
-                        r.map_or_else(
-                            || range_policy(prev.range, range, self.cfg.range_threshold),
+                    let f = &self.cfg.field;
+                    let threshold = self.cfg.range_threshold;
+                    let range_signal = self
+                        .field
+                        .range
+                        .step(f, delta, now.range(), threshold)
+                        .map_or_else(
+                            || range_policy(prev.range, range, threshold),
                             Signal::from_sign,
-                        ),
-                        self.field_policy(&prev, &mut next, now, contact),
-                    )
+                        );
+                    // The light reading is the mean of the sensors (the field at the robot's
+                    // centre; a maximum would jump between sensors whose gains differ).
+                    let light_signal =
+                        Signal::from_sign(self.field.light.step(f, delta, now.light()));
+                    (range_signal, light_signal)
                 }
             };
             Some(Reinforcement {
@@ -670,25 +688,6 @@ impl Critic {
     /// treats the move as unknown (neutral light verdict, the estimate not shifted).
     pub fn moved(&mut self, motor: u8) {
         self.memory.action = Some(motor);
-    }
-
-    /// [`CriticMode::Field`]'s light verdict on the move from `prev` to `now`; updates
-    /// `next`'s field estimate. The reading is the mean of the light sensors (the field
-    /// at the robot's centre; a maximum would jump between sensors whose gains differ).
-    /// A move is taken to translate the robot by its code's unit displacement unless
-    /// there is a contact now (a blocked move).
-    fn field_policy(
-        &self,
-        prev: &Memory,
-        next: &mut Memory,
-        now: &Inputs,
-        contact: bool,
-    ) -> Signal {
-        let delta = match prev.action {
-            Some(code) if !contact => field::displacement(&self.cfg.field.moves, code),
-            _ => None,
-        };
-        Signal::from_sign(next.field.step(&self.cfg.field, delta, now.light()))
     }
 
     /// [`CriticMode::Robust`]'s range and light verdicts on the move from `prev` to
@@ -800,7 +799,7 @@ impl Persist for Critic {
             s.f32(t.noise);
         }
         s.u32(u32::from(m.samples));
-        save_field(s, &m.field, &m.range_field, m.action);
+        save_field(s, &self.field.light, &self.field.range, m.action);
     }
 
     fn load(&mut self, l: &mut Loader<'_>) {
@@ -837,7 +836,12 @@ impl Persist for Critic {
         m.range = (flags & 4 != 0).then_some(range);
         m.light = (flags & 8 != 0).then_some(light);
         m.selected = SensorType::from_index((flags >> 4) as usize & 3).unwrap_or(SensorType::Light);
-        load_field(l, &mut m.field, &mut m.range_field, &mut m.action);
+        load_field(
+            l,
+            &mut self.field.light,
+            &mut self.field.range,
+            &mut m.action,
+        );
     }
 }
 
