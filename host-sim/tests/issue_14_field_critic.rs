@@ -157,8 +157,8 @@ fn field_keys_are_validated_with_their_range() {
     assert_eq!(cfg.critic.field.k, 1.5);
     let e = ConfigOverrides::parse(&["critic_field_forget=1".into()]).unwrap_err();
     assert!(e.contains("forget") && e.contains("(0, 1)"), "{e}");
-    let e = ConfigOverrides::parse(&["critic_field_gain_prior=2".into()]).unwrap_err();
-    assert!(e.contains("gain_prior") && e.contains("[0, 1]"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_range_alpha=2".into()]).unwrap_err();
+    assert!(e.contains("range_alpha") && e.contains("[0, 1]"), "{e}");
     let e = ConfigOverrides::parse(&["critic_field_raw_k=-1".into()]).unwrap_err();
     assert!(e.contains("raw_k") && e.contains("[0, 100]"), "{e}");
 }

@@ -451,10 +451,6 @@ pub struct FieldCritic {
     /// south, west): their differences measure the gradient directly. 0 = use the mean
     /// reading only; in `[0, 1000]`.
     pub baseline: f32,
-    /// Prior variance of the difference of two opposite sensors' gains, estimated
-    /// on-line with the gradient so that a miscalibrated pair is not read as a
-    /// gradient; 0 = not estimated (taken as equal); in `[0, 1]`.
-    pub gain_prior: f32,
     /// Range: weight of the newest reading in each range finder's filter (range
     /// finders 0–3 facing north, east, south, west); the move is judged against the
     /// nearest filtered beam's direction. 0 = the thesis' range policy; in `[0, 1]`.
@@ -468,7 +464,7 @@ impl Default for FieldCritic {
     /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
     /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
-    /// 6), `gain_prior` 0 (the gains are not estimated), `range_alpha` 0.3, `range_jump` 0.1
+    /// 6), `range_alpha` 0.3, `range_jump` 0.1
     /// (docs/CONTROLLERS.md §3b gives the measurements).
     fn default() -> Self {
         FieldCritic {
@@ -480,7 +476,6 @@ impl Default for FieldCritic {
             raw_k: 2.0,
             noise_rate: 0.015_625,
             baseline: 12.0,
-            gain_prior: 0.0,
             range_alpha: 0.3,
             range_jump: 0.1,
         }

@@ -218,7 +218,7 @@ pub enum CriticConfigError {
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
     /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k` in
-    /// `[0, 100]`, `baseline` in `[0, 1000]`, `gain_prior` and `range_alpha` in `[0, 1]`,
+    /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha` in `[0, 1]`,
     /// `range_jump` in `(0, 1]`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
@@ -244,9 +244,6 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     }
     if !(c.baseline.is_finite() && (0.0..=MAX_BASELINE).contains(&c.baseline)) {
         return Err(CriticConfigError::Field("baseline", c.baseline));
-    }
-    if !(c.gain_prior.is_finite() && (0.0..=1.0).contains(&c.gain_prior)) {
-        return Err(CriticConfigError::Field("gain_prior", c.gain_prior));
     }
     if !(c.range_alpha.is_finite() && (0.0..=1.0).contains(&c.range_alpha)) {
         return Err(CriticConfigError::Field("range_alpha", c.range_alpha));
@@ -296,7 +293,7 @@ impl fmt::Display for CriticConfigError {
                 let range = match *name {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
-                    "gain_prior" | "range_alpha" => "[0, 1]",
+                    "range_alpha" => "[0, 1]",
                     "range_jump" => "(0, 1]",
                     "baseline" => "[0, 1000]",
                     _ => "[0, 100]",
@@ -576,7 +573,6 @@ impl Critic {
                 raw_k: 0.0,
                 noise_rate: 0.0,
                 baseline: 0.0,
-                gain_prior: 0.0,
                 range_alpha: 0.0,
                 range_jump: 0.0,
             },
@@ -846,11 +842,11 @@ impl Persist for Critic {
 }
 
 /// Checkpoint words of [`CriticMode::Field`]'s state (all 0 in the other modes): the
-/// estimate `a, g_east, g_north, b_ew, b_ns`, the covariance's 25 words (row by row), the noise scale, the
+/// estimate `a, g_east, g_north`, the covariance's 9 words (row by row), the noise scale, the
 /// previous reading, then one word: samples (bits 0–15), started (16), an action
 /// known (17), the range beams started (18), the action (24–31); then the four filtered
 /// range beams.
-const FIELD_WORDS: u32 = 37;
+const FIELD_WORDS: u32 = 19;
 
 /// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
 /// readings in `[0, 1]` produce, small enough that every product stays finite.

@@ -3,8 +3,7 @@
 //! (`a`) and of its gradient (`g`, per unit of travel), carried along the robot's own
 //! moves and corrected by every new reading — the mean of the light sensors and, with
 //! `baseline` > 0, the differences of the opposite pairs (east − west, north − south),
-//! which measure the gradient directly. Two more states, the pairs' gain differences
-//! `b`, are estimated with it when `gain_prior` > 0 (off by default).
+//! which measure the gradient directly.
 //!
 //! Per tick, with the executed move `Δ` (a unit vector from the motor code's compass
 //! octant, [`protocol::FieldCritic::moves`]; zero when the robot touches something,
@@ -16,7 +15,7 @@
 //! 3. a field change (a light went out and the next came on): if the innovation
 //!    `(z − a)² > change_k² · (P_aa + R)`, the estimate restarts at `z` — no verdict;
 //! 4. update with the mean reading `z` (a measurement of `a`), then with each pair
-//!    difference `z_e − z_w = baseline·g_east + b_ew·a` (variance `8R`), skipping a
+//!    difference `z_e − z_w = baseline·g_east` (variance `8R`), skipping a
 //!    pair with a saturated sensor;
 //! 5. the verdict on the move: if the raw change `(z_t − z_{t−1})² > raw_k² · 2R`, its
 //!    sign (near a light one move is visible above the noise); else the predicted
@@ -54,8 +53,8 @@ pub fn displacement(moves: &[u8; 8], code: u8) -> Option<(f32, f32)> {
     OCTANTS.get(usize::from(octant)).copied()
 }
 
-/// Number of estimated quantities: `a`, `g_east`, `g_north`, `b_ew`, `b_ns`.
-pub const STATES: usize = 5;
+/// Number of estimated quantities: `a`, `g_east`, `g_north`.
+pub const STATES: usize = 3;
 
 /// A light sensor reading at least this is taken as saturated (a light clamps at 1):
 /// a pair with one is not used for the gradient.
@@ -64,9 +63,8 @@ pub const SATURATED: f32 = 0.95;
 /// The estimate (part of the critic's memory and checkpoint).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FieldTrack {
-    /// `[a, g_east, g_north, b_ew, b_ns]`: the mean reading at the robot, its gradient
-    /// per unit of travel, and the gain differences of the east–west and north–south
-    /// sensor pairs.
+    /// `[a, g_east, g_north]`: the mean reading at the robot and its gradient per unit
+    /// of travel.
     pub theta: [f32; STATES],
     /// The covariance (symmetric).
     pub p: [[f32; STATES]; STATES],
@@ -92,31 +90,19 @@ impl FieldTrack {
         started: false,
     };
 
-    /// Starts at reading `z` with no knowledge of the gradient or the gains.
+    /// Starts at reading `z` with no knowledge of the gradient.
     fn start(&mut self, z: f32, cfg: &FieldCritic) {
         *self = FieldTrack::ZERO;
-        self.set(3, 3, cfg.gain_prior);
-        self.set(4, 4, cfg.gain_prior);
         self.restart(z, cfg, 1.0);
         self.started = true;
     }
 
     /// Restarts the field at reading `z` (a light changed): `a` and `g` forget, the
-    /// gain differences (properties of the sensors) and the noise scale are kept.
+    /// noise scale is kept.
     fn restart(&mut self, z: f32, cfg: &FieldCritic, var_a: f32) {
-        self.set_theta(0, z);
-        self.set_theta(1, 0.0);
-        self.set_theta(2, 0.0);
-        for (i, row) in self.p.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                if i < 3 || j < 3 {
-                    *v = 0.0;
-                }
-            }
-        }
-        self.set(0, 0, var_a);
-        self.set(1, 1, cfg.gradient_prior);
-        self.set(2, 2, cfg.gradient_prior);
+        let g = cfg.gradient_prior;
+        self.theta = [z, 0.0, 0.0];
+        self.p = [[var_a, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, g]];
         self.prev = z;
     }
 
@@ -140,8 +126,10 @@ impl FieldTrack {
         let r = (core::f32::consts::PI / 4.0 * self.noise * self.noise).max(MIN_VARIANCE);
         let (dx, dy) = delta.unwrap_or((0.0, 0.0));
         self.predict(cfg, dx, dy);
-        let innovation = z - self.theta_at(0);
-        let s = self.at(0, 0) + r;
+        let [[paa, _, _], _, _] = self.p;
+        let [a, _, _] = self.theta;
+        let innovation = z - a;
+        let s = paa + r;
         if cfg.change_k > 0.0
             && self.samples > WARM_UP
             && innovation * innovation > cfg.change_k * cfg.change_k * s
@@ -149,7 +137,7 @@ impl FieldTrack {
             self.restart(z, cfg, r);
             return 0;
         }
-        self.update([1.0, 0.0, 0.0, 0.0, 0.0], z, r);
+        self.update([1.0, 0.0, 0.0], z, r);
         self.update_pairs(cfg, sensors, r);
         if !(self.theta.iter().all(|x| x.is_finite())
             && self.p.iter().flatten().all(|x| x.is_finite()))
@@ -169,8 +157,8 @@ impl FieldTrack {
     /// Step 5's model verdict on a move `(dx, dy)`: the predicted change against its
     /// deviation.
     fn verdict(&self, k: f32, dx: f32, dy: f32) -> i32 {
-        let [_, ge, gn, _, _] = self.theta;
-        let [_, [_, pee, pen, _, _], [_, _, pnn, _, _], _, _] = self.p;
+        let [_, ge, gn] = self.theta;
+        let [_, [_, pee, pen], [_, _, pnn]] = self.p;
         let d = ge * dx + gn * dy;
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
         if d * d > k * k * v {
@@ -181,84 +169,47 @@ impl FieldTrack {
     }
 
     /// The opposite pairs' differences as measurements of the gradient:
-    /// `z_e − z_w = baseline·g_east + b_ew·a` (and north–south), each of variance `8R`
-    /// (two sensors, each of four times the mean's variance).
+    /// `z_e − z_w = baseline·g_east` (and north–south), each of variance `8R` (two
+    /// sensors, each of four times the mean's variance).
     fn update_pairs(&mut self, cfg: &FieldCritic, sensors: &[f32], r: f32) {
         let [n, e, s, w] = match sensors {
             [n, e, s, w] if cfg.baseline > 0.0 => [*n, *e, *s, *w],
             _ => return,
         };
-        let a = self.theta_at(0);
         if e < SATURATED && w < SATURATED {
-            self.update([0.0, cfg.baseline, 0.0, a, 0.0], e - w, 8.0 * r);
+            self.update([0.0, cfg.baseline, 0.0], e - w, 8.0 * r);
         }
         if n < SATURATED && s < SATURATED {
-            self.update([0.0, 0.0, cfg.baseline, 0.0, a], n - s, 8.0 * r);
+            self.update([0.0, 0.0, cfg.baseline], n - s, 8.0 * r);
         }
     }
 
-    /// Step 2: shift the estimate by the move and forget (the field's part only).
+    /// Step 2: shift the estimate by the move and forget.
     fn predict(&mut self, cfg: &FieldCritic, dx: f32, dy: f32) {
-        let [a, ge, gn, _, _] = self.theta;
-        self.set_theta(0, a + ge * dx + gn * dy);
+        let [a, ge, gn] = self.theta;
+        self.theta = [a + ge * dx + gn * dy, ge, gn];
         // P ← T P Tᵀ with T = I + (row 0: dx at column 1, dy at column 2).
-        let row0: [f32; STATES] =
-            core::array::from_fn(|j| self.at(0, j) + dx * self.at(1, j) + dy * self.at(2, j));
-        let p00 = row0[0] + dx * row0[1] + dy * row0[2];
-        for (j, v) in row0.iter().enumerate() {
-            if let Some(x) = self.p[0].get_mut(j) {
-                *x = *v;
-            }
-            if let Some(x) = self.p.get_mut(j).and_then(|r| r.first_mut()) {
-                *x = *v;
-            }
-        }
-        self.set(0, 0, p00);
-        if self.at(1, 1) + self.at(2, 2) < 2.0 * cfg.gradient_prior {
-            // `forget` < 1 (validated): the factor is finite and > 1. Scaling rows and
-            // columns of the field's part by `f` keeps P symmetric positive semi-definite.
+        let [[paa, pae, pan], [_, pee, pen], [_, _, pnn]] = self.p;
+        let row0 = [
+            paa + dx * pae + dy * pan,
+            pae + dx * pee + dy * pen,
+            pan + dx * pen + dy * pnn,
+        ];
+        let [r0, r1, r2] = row0;
+        let p00 = r0 + dx * r1 + dy * r2;
+        let mut p = [[p00, r1, r2], [r1, pee, pen], [r2, pen, pnn]];
+        if pee + pnn < 2.0 * cfg.gradient_prior {
+            // `forget` < 1 (validated): the factor is finite and > 1, and scaling every
+            // element keeps P symmetric positive semi-definite.
             let f = 1.0 / (1.0 - cfg.forget);
-            let half = sqrt_approx(f);
-            for (i, row) in self.p.iter_mut().enumerate() {
-                for (j, v) in row.iter_mut().enumerate() {
-                    match (i < 3, j < 3) {
-                        (true, true) => *v *= f,
-                        (true, false) | (false, true) => *v *= half,
-                        (false, false) => {}
-                    }
-                }
-            }
+            p.iter_mut().flatten().for_each(|v| *v *= f);
         }
-    }
-
-    /// `P[i][j]` (0 outside the matrix).
-    fn at(&self, i: usize, j: usize) -> f32 {
-        self.p.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0)
-    }
-
-    /// Sets `P[i][j]` (nothing outside the matrix).
-    fn set(&mut self, i: usize, j: usize, v: f32) {
-        if let Some(x) = self.p.get_mut(i).and_then(|r| r.get_mut(j)) {
-            *x = v;
-        }
-    }
-
-    /// `θ[i]` (0 outside).
-    fn theta_at(&self, i: usize) -> f32 {
-        self.theta.get(i).copied().unwrap_or(0.0)
-    }
-
-    /// Sets `θ[i]` (nothing outside).
-    fn set_theta(&mut self, i: usize, v: f32) {
-        if let Some(x) = self.theta.get_mut(i) {
-            *x = v;
-        }
+        self.p = p;
     }
 
     /// A scalar Kalman update: measurement `y = h·θ + noise` of variance `r`.
     fn update(&mut self, h: [f32; STATES], y: f32, r: f32) {
-        let ph: [f32; STATES] =
-            core::array::from_fn(|i| dot(self.p.get(i).unwrap_or(&[0.0; STATES]), &h));
+        let ph: [f32; STATES] = self.p.map(|row| dot(&row, &h));
         let s = dot(&h, &ph) + r;
         if !(s > 0.0 && s.is_finite()) {
             return;
@@ -288,17 +239,6 @@ fn mean(xs: &[f32]) -> Option<f32> {
     #[allow(clippy::cast_precision_loss)]
     let n = xs.len() as f32;
     Some(xs.iter().sum::<f32>() / n)
-}
-
-/// `√x` for `x` in `[1, 2]` (the forgetting factor), by three Newton steps from 1:
-/// exact to f32 rounding there, and no `sqrt` (absent in `core` on a board without an FPU
-/// library).
-fn sqrt_approx(x: f32) -> f32 {
-    let mut y = 1.0f32;
-    for _ in 0..4 {
-        y = 0.5 * (y + x / y);
-    }
-    y
 }
 
 /// Ticks after a start before a field change is looked for (the noise estimate is
@@ -430,7 +370,7 @@ mod tests {
         for _ in 0..100 {
             t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
         }
-        let [_, ge, gn, _, _] = t.theta;
+        let [_, ge, gn] = t.theta;
         assert!(ge > 0.0 && ge > 4.0 * gn.abs(), "gradient ({ge}, {gn})");
         // Without the pairs (baseline 0) nothing is learned about the gradient.
         let flat = FieldCritic {

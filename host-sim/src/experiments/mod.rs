@@ -691,7 +691,6 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_field_change_k" => cfg.critic.field.change_k = num()?,
         "critic_field_raw_k" => cfg.critic.field.raw_k = num()?,
         "critic_field_noise_rate" => cfg.critic.field.noise_rate = num()?,
-        "critic_field_gain_prior" => cfg.critic.field.gain_prior = num()?,
         "critic_field_range_alpha" => cfg.critic.field.range_alpha = num()?,
         "critic_field_range_jump" => cfg.critic.field.range_jump = num()?,
         _ => {
@@ -702,7 +701,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
                  critic_light_k, critic_range_fast, critic_range_slow, critic_range_k, \
                  critic_noise_rate, critic_noise_floor, critic_field_forget, \
                  critic_field_prior, critic_field_k, critic_field_change_k, critic_field_raw_k, \
-                 critic_field_noise_rate, critic_field_gain_prior, critic_field_range_alpha, \
+                 critic_field_noise_rate, critic_field_range_alpha, \
                  critic_field_range_jump)"
             ));
         }

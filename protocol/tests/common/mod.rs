@@ -73,7 +73,6 @@ pub fn golden_config() -> ControllerConfig {
                 raw_k: 2.0,
                 noise_rate: 0.015_625,
                 baseline: 12.0,
-                gain_prior: 0.0,
                 range_alpha: 0.3,
                 range_jump: 0.1,
             },
@@ -176,7 +175,6 @@ pub fn largest_messages() -> Vec<Message> {
                 raw_k: f32::MAX,
                 noise_rate: f32::MAX,
                 baseline: f32::MAX,
-                gain_prior: f32::MAX,
                 range_alpha: f32::MAX,
                 range_jump: f32::MAX,
             },
@@ -296,7 +294,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             any::<[u8; 8]>(),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
-            (f.clone(), f.clone(), f.clone(), f.clone()),
+            (f.clone(), f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -309,7 +307,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, gnp, ra, rj)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -336,7 +334,6 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     raw_k: rawk,
                     noise_rate: fnr,
                     baseline: bl,
-                    gain_prior: gnp,
                     range_alpha: ra,
                     range_jump: rj,
                 },
