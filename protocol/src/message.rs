@@ -458,13 +458,23 @@ pub struct FieldCritic {
     /// Range: a change of a beam's reading larger than this restarts its filter (the
     /// beam now hits another object); in `(0, 1]`.
     pub range_jump: f32,
+    /// Exploration while the light is out of sight: the rate at which the robot's
+    /// recent place (an odometry anchor) follows it. While the gradient is not known
+    /// (see `blind_k`) and no light sensor is saturated, a move the light part would
+    /// call neutral is judged by whether it takes the robot away from that place
+    /// (reward) or back towards it (punish). 0 = off; in `[0, 1)`.
+    pub explore: f32,
+    /// The gradient counts as not known while its estimate is within `blind_k`
+    /// standard deviations of zero (squared Mahalanobis distance below `blind_k²`);
+    /// in `[0, 100]`.
+    pub blind_k: f32,
 }
 
 impl Default for FieldCritic {
     /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
     /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
-    /// 6), `range_alpha` 0.3, `range_jump` 0.1
+    /// 6), `range_alpha` 0.3, `range_jump` 0.1, `explore` 1/50, `blind_k` 3
     /// (docs/CONTROLLERS.md §3b gives the measurements).
     fn default() -> Self {
         FieldCritic {
@@ -478,6 +488,8 @@ impl Default for FieldCritic {
             baseline: 12.0,
             range_alpha: 0.3,
             range_jump: 0.1,
+            explore: 0.02,
+            blind_k: 3.0,
         }
     }
 }

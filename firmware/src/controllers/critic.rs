@@ -217,9 +217,9 @@ pub enum CriticConfigError {
     /// `robust.noise_floor` must be finite and in `[0, 1]`.
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
-    /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k` in
+    /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k`, `blind_k` in
     /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha` in `[0, 1]`,
-    /// `range_jump` in `(0, 1]`.
+    /// `range_jump` in `(0, 1]`, `explore` in `[0, 1)`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
     FieldMove(usize, u8),
@@ -251,7 +251,15 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     if !(c.range_jump.is_finite() && c.range_jump > 0.0 && c.range_jump <= 1.0) {
         return Err(CriticConfigError::Field("range_jump", c.range_jump));
     }
-    for (name, v) in [("k", c.k), ("change_k", c.change_k), ("raw_k", c.raw_k)] {
+    if !(c.explore.is_finite() && c.explore >= 0.0 && c.explore < 1.0) {
+        return Err(CriticConfigError::Field("explore", c.explore));
+    }
+    for (name, v) in [
+        ("k", c.k),
+        ("change_k", c.change_k),
+        ("raw_k", c.raw_k),
+        ("blind_k", c.blind_k),
+    ] {
         if !(v.is_finite() && (0.0..=MAX_NOISE_K).contains(&v)) {
             return Err(CriticConfigError::Field(name, v));
         }
@@ -294,6 +302,7 @@ impl fmt::Display for CriticConfigError {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
                     "range_alpha" => "[0, 1]",
+                    "explore" => "[0, 1)",
                     "range_jump" => "(0, 1]",
                     "baseline" => "[0, 1000]",
                     _ => "[0, 100]",
@@ -575,6 +584,8 @@ impl Critic {
                 baseline: 0.0,
                 range_alpha: 0.0,
                 range_jump: 0.0,
+                explore: 0.0,
+                blind_k: 0.0,
             },
         },
         range_params: TrackParams {
@@ -845,8 +856,8 @@ impl Persist for Critic {
 /// estimate `a, g_east, g_north`, the covariance's 9 words (row by row), the noise scale, the
 /// previous reading, then one word: samples (bits 0–15), started (16), an action
 /// known (17), the range beams started (18), the action (24–31); then the four filtered
-/// range beams.
-const FIELD_WORDS: u32 = 19;
+/// range beams; then where the robot is relative to its recent place (east, north).
+const FIELD_WORDS: u32 = 21;
 
 /// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
 /// readings in `[0, 1]` produce, small enough that every product stays finite.
@@ -866,6 +877,9 @@ fn save_field(s: &mut Saver<'_>, t: &FieldTrack, r: &field::RangeTrack, action: 
     s.u32(word);
     for b in &r.beams {
         s.f32(*b);
+    }
+    for h in &t.home {
+        s.f32(*h);
     }
 }
 
@@ -893,6 +907,9 @@ fn load_field(
     r.started = word & (1 << 18) != 0;
     for b in &mut r.beams {
         l.f32_in(b, 0.0, 1.0);
+    }
+    for h in &mut t.home {
+        l.f32_in(h, -FIELD_WORD_MAX, FIELD_WORD_MAX);
     }
 }
 

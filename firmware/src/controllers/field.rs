@@ -22,6 +22,15 @@
 //!    change `d = g·Δ` against its variance `v = Δᵀ P_g Δ`: reward if `d² > k² v` and
 //!    `d > 0`, punish if `d < 0`, else neutral. A move that did not translate is
 //!    neutral.
+//! 6. exploration while the light is out of sight (`explore` > 0): the robot's place
+//!    relative to an anchor that follows it at rate `explore` is kept from the same
+//!    moves. A move step 5 calls neutral while the gradient is not known
+//!    (`gᵀ P_g⁻¹ g < blind_k²`) and no light sensor is saturated is rewarded if it took
+//!    the robot further from the anchor and punished if it took it back: far from a
+//!    light, where no critic can see the gradient through the noise, the robot is
+//!    taught to cover ground instead of drifting on with what the last light taught
+//!    it. Near a light (saturated sensors) the gradient is unobservable too, but the
+//!    light is close: those moves stay neutral.
 //!
 //! All comparisons are squared (no square root on the board). The state is finite for
 //! finite readings: if anything ever became non-finite the estimate restarts.
@@ -77,6 +86,9 @@ pub struct FieldTrack {
     pub samples: u16,
     /// Whether the estimate has a first reading.
     pub started: bool,
+    /// Where the robot is relative to its recent place (the odometry anchor that
+    /// follows it at rate `explore`): bounded by `1/explore` units.
+    pub home: [f32; 2],
 }
 
 impl FieldTrack {
@@ -88,6 +100,7 @@ impl FieldTrack {
         prev: 0.0,
         samples: 0,
         started: false,
+        home: [0.0; 2],
     };
 
     /// Starts at reading `z` with no knowledge of the gradient.
@@ -148,10 +161,46 @@ impl FieldTrack {
         if delta.is_none() {
             return 0;
         }
+        let away = self.leave_home(cfg.explore, dx, dy);
         if cfg.raw_k > 0.0 && raw * raw > cfg.raw_k * cfg.raw_k * 2.0 * r {
             return i32::from(raw > 0.0) - i32::from(raw < 0.0);
         }
-        self.verdict(cfg.k, dx, dy)
+        match self.verdict(cfg.k, dx, dy) {
+            0 if cfg.explore > 0.0
+                && sensors.iter().all(|&x| x < SATURATED)
+                && self.gradient_unknown(cfg.blind_k) =>
+            {
+                away
+            }
+            v => v,
+        }
+    }
+
+    /// Step 6's bookkeeping: moves the robot by `(dx, dy)` relative to its recent
+    /// place, which then follows it at `rate`; returns +1 if the move took it further
+    /// from that place, −1 if closer, 0 if neither (or `rate` is 0: the state stays 0).
+    fn leave_home(&mut self, rate: f32, dx: f32, dy: f32) -> i32 {
+        if rate <= 0.0 {
+            return 0;
+        }
+        let [hx, hy] = self.home;
+        let before = hx * hx + hy * hy;
+        let (nx, ny) = (hx + dx, hy + dy);
+        let after = nx * nx + ny * ny;
+        // `rate` in (0, 1) (validated): |home| stays below 1/rate for unit moves.
+        self.home = [nx - rate * nx, ny - rate * ny];
+        i32::from(after > before) - i32::from(after < before)
+    }
+
+    /// Whether the gradient estimate is within `blind_k` standard deviations of zero:
+    /// `gᵀ P_g⁻¹ g < blind_k²`, as `gᵀ adj(P_g) g < blind_k² det(P_g)` (no division).
+    /// A degenerate covariance (a gradient known exactly) is not blind.
+    fn gradient_unknown(&self, blind_k: f32) -> bool {
+        let [_, ge, gn] = self.theta;
+        let [_, [_, pee, pen], [_, _, pnn]] = self.p;
+        let det = pee * pnn - pen * pen;
+        let m = gn * gn * pee - 2.0 * ge * gn * pen + ge * ge * pnn;
+        det > 0.0 && m < blind_k * blind_k * det
     }
 
     /// Step 5's model verdict on a move `(dx, dy)`: the predicted change against its
@@ -275,7 +324,11 @@ mod tests {
     /// Drives a robot along `path` codes from `(x, y)`; returns (correct, wrong) verdicts
     /// against the true change of distance to the light.
     fn score(sigma: f32, start: (f32, f32), light: (f32, f32), ticks: usize) -> (u32, u32) {
-        let cfg = FieldCritic::default();
+        // The gradient's verdicts alone: step 6 (exploration) judges by another truth.
+        let cfg = FieldCritic {
+            explore: 0.0,
+            ..FieldCritic::default()
+        };
         let mut rng = Rng::new(7);
         let mut t = FieldTrack::ZERO;
         let (mut x, mut y) = start;
@@ -523,5 +576,82 @@ mod range_tests {
         let mut v = RangeTrack::ZERO;
         assert_eq!(v.step(&off, north, &far, 0.25), None);
         assert_eq!(v.step(&cfg, north, &[0.5; 3], 0.25), None);
+    }
+
+    /// Steps `t` `n` times with move code `code` on readings of noise σ 0.02 around
+    /// `level` on all four sensors; returns (rewards, punishments).
+    fn blind_run(
+        t: &mut FieldTrack,
+        cfg: &FieldCritic,
+        code: u8,
+        n: usize,
+        level: f32,
+    ) -> (u32, u32) {
+        let mut rng = crate::rng::Rng::new(11);
+        let (mut plus, mut minus) = (0, 0);
+        for _ in 0..n {
+            let z = [0; 4].map(|_| (level + 0.02 * rng.uniform_f32(-1.7, 1.7)).clamp(0.0, 1.0));
+            match t.step(cfg, displacement(&cfg.moves, code), &z) {
+                1 => plus += 1,
+                -1 => minus += 1,
+                _ => {}
+            }
+        }
+        (plus, minus)
+    }
+
+    #[test]
+    fn blind_moves_are_judged_by_leaving_the_recent_place() {
+        // No light in sight: readings are noise. Code 4 moves east, code 3 west.
+        let cfg = FieldCritic::default();
+        let mut t = FieldTrack::ZERO;
+        t.step(&cfg, None, &[0.0; 4]);
+        let (plus, minus) = blind_run(&mut t, &cfg, 4, 200, 0.01);
+        assert!(plus > 150 && minus < 20, "going on east: +{plus} −{minus}");
+        // Turning back: the first moves return towards where the robot has been.
+        let (plus, minus) = blind_run(&mut t, &cfg, 3, 20, 0.01);
+        assert!(minus > 15, "turning back west: +{plus} −{minus}");
+        // Off: turning back is judged by the (noise-made) gradient estimate alone.
+        let off = FieldCritic {
+            explore: 0.0,
+            ..cfg
+        };
+        let mut u = FieldTrack::ZERO;
+        u.step(&off, None, &[0.0; 4]);
+        blind_run(&mut u, &off, 4, 200, 0.01);
+        let (plus, minus) = blind_run(&mut u, &off, 3, 20, 0.01);
+        assert!(minus < 10, "explore off, turning back: +{plus} −{minus}");
+        assert_eq!(u.home, [0.0; 2]);
+    }
+
+    #[test]
+    fn saturated_sensors_keep_blind_moves_neutral() {
+        // At a light every sensor reads 1: the gradient is unobservable, but the light
+        // is here; exploration must not push the robot away.
+        let cfg = FieldCritic::default();
+        let mut t = FieldTrack::ZERO;
+        t.step(&cfg, None, &[1.0; 4]);
+        for i in 0..200 {
+            assert_eq!(
+                t.step(&cfg, displacement(&cfg.moves, 4), &[1.0; 4]),
+                0,
+                "tick {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_recent_place_stays_within_one_over_explore() {
+        let cfg = FieldCritic::default();
+        let mut t = FieldTrack::ZERO;
+        t.step(&cfg, None, &[0.0; 4]);
+        blind_run(&mut t, &cfg, 4, 100_000, 0.0);
+        let [hx, hy] = t.home;
+        let d = (hx * hx + hy * hy).sqrt();
+        assert!(d.is_finite() && d < 1.0 / cfg.explore, "{d}");
+        assert!(
+            d > 0.9 * (1.0 - cfg.explore) / cfg.explore,
+            "a straight run settles at (1 − e)/e: {d}"
+        );
     }
 }

@@ -693,6 +693,8 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_field_noise_rate" => cfg.critic.field.noise_rate = num()?,
         "critic_field_range_alpha" => cfg.critic.field.range_alpha = num()?,
         "critic_field_range_jump" => cfg.critic.field.range_jump = num()?,
+        "critic_field_explore" => cfg.critic.field.explore = num()?,
+        "critic_field_blind_k" => cfg.critic.field.blind_k = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
@@ -702,7 +704,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
                  critic_noise_rate, critic_noise_floor, critic_field_forget, \
                  critic_field_prior, critic_field_k, critic_field_change_k, critic_field_raw_k, \
                  critic_field_noise_rate, critic_field_range_alpha, \
-                 critic_field_range_jump)"
+                 critic_field_range_jump, critic_field_explore, critic_field_blind_k)"
             ));
         }
     }

@@ -75,6 +75,8 @@ pub fn golden_config() -> ControllerConfig {
                 baseline: 12.0,
                 range_alpha: 0.3,
                 range_jump: 0.1,
+                explore: 0.02,
+                blind_k: 3.0,
             },
         },
     }
@@ -177,6 +179,8 @@ pub fn largest_messages() -> Vec<Message> {
                 baseline: f32::MAX,
                 range_alpha: f32::MAX,
                 range_jump: f32::MAX,
+                explore: f32::MAX,
+                blind_k: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -295,6 +299,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
+            (f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -307,7 +312,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj), (ex, bk)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -336,6 +341,8 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     baseline: bl,
                     range_alpha: ra,
                     range_jump: rj,
+                    explore: ex,
+                    blind_k: bk,
                 },
             },
         );
