@@ -4,11 +4,12 @@
 //! experiment (`host-sim experiment merge`, 12 runs per variant).
 //!
 //! What holds and is guarded here: on σ 0.02 the field critic completes many runs
-//! where the thesis critic completes none; a run with it restored from checkpoints
-//! equals the unfaulted run bit for bit; a robot whose motor codes are not compass
-//! moves is refused with the world named. The issue's completion targets (≥ 11/12,
-//! ≥ 54/60, ≥ 9/12) are NOT met (figures in docs/CONTROLLERS.md §3b): those tests are
-//! `#[ignore]`d with the measured figures in the reason rather than weakened;
+//! where the thesis critic completes none; its exploration while the light is out of
+//! sight lifts merge-v1's completions; the σ 0.05 target (≥ 9/12 each) is met; a run
+//! with it restored from checkpoints equals the unfaulted run bit for bit; a robot
+//! whose motor codes are not compass moves is refused with the world named. The σ 0.02
+//! targets (≥ 11/12, ≥ 54/60) are NOT met (figures in docs/CONTROLLERS.md §3b): those
+//! tests are `#[ignore]`d with the measured figures in the reason rather than weakened;
 //! `cargo test -p host-sim --test issue_14_field_critic -- --ignored` runs them.
 
 // Test code may panic and cast freely (protocol/README.md "Panic contract").
@@ -41,12 +42,23 @@ fn board_world(sigma: f64) -> PathBuf {
 }
 
 fn run_merge(world: PathBuf, seed: u64, critic: &str) -> Report {
+    run_variants(
+        world,
+        seed,
+        &["crill-mlp", "merge-v1"],
+        &[&format!("critic={critic}")],
+    )
+}
+
+/// `experiment merge` of `variants` with `--set` pairs `sets`.
+fn run_variants(world: PathBuf, seed: u64, variants: &[&str], sets: &[&str]) -> Report {
     let exp = experiments::experiment("merge").expect("merge experiment");
+    let sets: Vec<String> = sets.iter().map(|s| (*s).to_string()).collect();
     let settings = Settings {
         seed,
         world: Some(world.display().to_string()),
-        variants: Some(vec!["crill-mlp".into(), "merge-v1".into()]),
-        overrides: ConfigOverrides::parse(&[format!("critic={critic}")]).expect("--set critic"),
+        variants: Some(variants.iter().map(|v| (*v).to_string()).collect()),
+        overrides: ConfigOverrides::parse(&sets).expect("--set"),
         progress: false,
         ..Settings::default()
     };
@@ -59,7 +71,7 @@ fn successes(r: &Report) -> Vec<u32> {
 
 #[test]
 fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
-    // Measured (seed 1): thesis 0/12, 0/12; field 10/12 crill-mlp, 11/12 merge-v1.
+    // Measured (seed 1): thesis 0/12, 0/12; field 9/12 crill-mlp, 9/12 merge-v1.
     let thesis = run_merge(board_world(0.02), 1, "thesis");
     let field = run_merge(board_world(0.02), 1, "field");
     let (t, f) = (successes(&thesis), successes(&field));
@@ -69,7 +81,7 @@ fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 10/12 (crill-mlp), 11/12 (merge-v1) at σ 0.02, seed 1 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 9/12 (crill-mlp), 9/12 (merge-v1) at σ 0.02, seed 1; 10/12, 11/12 with exploration off (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
     let r = run_merge(board_world(0.02), 1, "field");
     for v in &r.variants {
@@ -78,7 +90,7 @@ fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 53/60 (crill-mlp), 44/60 (merge-v1) at σ 0.02, seeds 2–6 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: field critic 52/60 (crill-mlp), 47/60 (merge-v1) at σ 0.02, seeds 2–6; the thesis critic without noise: 54/60, 55/60 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let mut total = [0u32; 2];
     for seed in 2..=6 {
@@ -93,13 +105,31 @@ fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     );
 }
 
+/// Measured: 10/12 (crill-mlp), 9/12 (merge-v1); with exploration off 9/12 and 5/12.
 #[test]
-#[ignore = "target not met: field critic 9/12 (crill-mlp), 5/12 (merge-v1) at σ 0.05, seed 1 (docs/CONTROLLERS.md §3b)"]
 fn field_critic_completes_9_of_12_at_sigma_005_seed_1() {
     let r = run_merge(board_world(0.05), 1, "field");
     for v in &r.variants {
         assert!(v.successes >= 9, "{}: {} of 12", v.name, v.successes);
     }
+}
+
+/// Exploration while the light is out of sight (docs/CONTROLLERS.md §3b) is what lifts
+/// merge-v1 under noise. Measured at σ 0.02, seeds 16–25 (120 runs): 92 completed with it,
+/// 78 without (seeds 7–16: 94 against 82). The test asks for half that gain.
+#[test]
+fn exploration_lifts_merge_v1_completions_under_noise() {
+    let count = |sets: &[&str]| -> u32 {
+        (16..=25)
+            .map(|seed| {
+                run_variants(board_world(0.02), seed, &["merge-v1"], sets).variants[0].successes
+            })
+            .sum()
+    };
+    let on = count(&["critic=field"]);
+    let off = count(&["critic=field", "critic_field_explore=0"]);
+    eprintln!("merge-v1, σ 0.02, seeds 16–25: exploration on {on}, off {off} of 120");
+    assert!(on >= off + 7, "exploration on {on}, off {off} of 120");
 }
 
 #[test]
@@ -161,4 +191,13 @@ fn field_keys_are_validated_with_their_range() {
     assert!(e.contains("range_alpha") && e.contains("[0, 1]"), "{e}");
     let e = ConfigOverrides::parse(&["critic_field_raw_k=-1".into()]).unwrap_err();
     assert!(e.contains("raw_k") && e.contains("[0, 100]"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_explore=1".into()]).unwrap_err();
+    assert!(e.contains("explore") && e.contains("[0, 1)"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_blind_k=101".into()]).unwrap_err();
+    assert!(e.contains("blind_k") && e.contains("[0, 100]"), "{e}");
+    ConfigOverrides::parse(&[
+        "critic_field_explore=0".into(),
+        "critic_field_blind_k=0".into(),
+    ])
+    .expect("0 turns exploration off");
 }
