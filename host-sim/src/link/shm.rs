@@ -742,7 +742,11 @@ impl Transport for ShmTransport {
             ),
             (None, None) => {}
         }
-        self.stop_board(Duration::ZERO);
+        // A firmware that closed its end (it was terminated, or it faulted) is usually
+        // still removing its node: killing it now can leave half a node that no cleanup
+        // recognises as dead, and so the run's root behind. Give it the grace a shut-down
+        // firmware gets; a hung or stopped one is killed after it.
+        self.stop_board(EXIT_GRACE);
         self.restarts += 1;
         self.cfg = LinkConfig::unique(&self.opts.prefix);
         self.start()
@@ -767,6 +771,10 @@ fn remove_orphan_segments(cfg: &LinkConfig) {
 impl Drop for ShmTransport {
     fn drop(&mut self) {
         // After the driver's Shutdown the process exits by itself; give it a moment.
-        self.stop_board(Duration::from_millis(500));
+        self.stop_board(EXIT_GRACE);
     }
 }
+
+/// How long a firmware that is on its way out (after the driver's Shutdown, or after it
+/// closed its end) is given to exit and remove its node before it is killed.
+const EXIT_GRACE: Duration = Duration::from_millis(500);
