@@ -165,8 +165,9 @@ impl FieldTrack {
         if cfg.raw_k > 0.0 && raw * raw > cfg.raw_k * cfg.raw_k * 2.0 * r {
             return i32::from(raw > 0.0) - i32::from(raw < 0.0);
         }
+        // `away` is 0 with exploration off (`leave_home` keeps no state then).
         match self.verdict(cfg.k, dx, dy) {
-            0 if cfg.explore > 0.0
+            0 if away != 0
                 && sensors.iter().all(|&x| x < SATURATED)
                 && self.gradient_unknown(cfg.blind_k) =>
             {
