@@ -5,7 +5,8 @@
 //!
 //! What holds and is guarded here: on σ 0.02 the field critic completes many runs
 //! where the thesis critic completes none; its exploration while the light is out of
-//! sight lifts merge-v1's completions; the σ 0.05 target (≥ 9/12 each) is met; a run
+//! sight lifts merge-v1's completions; with quiet but miscalibrated sensors the
+//! pair-gain states lift both variants; the σ 0.05 target (≥ 9/12 each) is met; a run
 //! with it restored from checkpoints equals the unfaulted run bit for bit; a robot
 //! whose motor codes are not compass moves is refused with the world named. The σ 0.02
 //! targets (≥ 11/12, ≥ 54/60) are NOT met (figures in docs/CONTROLLERS.md §3b): those
@@ -132,6 +133,47 @@ fn exploration_lifts_merge_v1_completions_under_noise() {
     assert!(on >= off + 7, "exploration on {on}, off {off} of 120");
 }
 
+/// `crill-lights` with ±10 % gain on light and range and nothing else: quiet sensors
+/// that were never calibrated.
+fn gain_world() -> PathBuf {
+    worlds::crill_lights_with(
+        "issue-14-crill-lights-gain",
+        "gain light 0.1\ngain range 0.1",
+    )
+}
+
+/// The pair-gain states (`gain_prior`, docs/CONTROLLERS.md §3b) are what a quiet but
+/// miscalibrated board needs. Measured on seeds 1–10 (120 runs per variant): crill-mlp
+/// 107 with them against 92 without, merge-v1 95 against 73 (seeds 1–40: +84, +82 of
+/// 480). The test asks for about half the smaller gain.
+#[test]
+fn gain_states_lift_completions_with_miscalibrated_quiet_sensors() {
+    let count = |sets: &[&str]| -> Vec<u32> {
+        let mut total = vec![0, 0];
+        for seed in 1..=10 {
+            let r = run_variants(gain_world(), seed, &["crill-mlp", "merge-v1"], sets);
+            for (t, s) in total.iter_mut().zip(successes(&r)) {
+                *t += s;
+            }
+        }
+        total
+    };
+    let on = count(&["critic=field", "critic_field_gain_prior=1e-5"]);
+    let off = count(&["critic=field"]);
+    eprintln!(
+        "gain only, seeds 1–10, crill-mlp / merge-v1: gain states {on:?}, without {off:?} of 120"
+    );
+    for (name, (on, off)) in ["crill-mlp", "merge-v1"]
+        .iter()
+        .zip(on.iter().zip(off.iter()))
+    {
+        assert!(
+            on >= &(off + 7),
+            "{name}: gain states {on}, without {off} of 120"
+        );
+    }
+}
+
 #[test]
 fn field_critic_run_restored_from_checkpoints_equals_the_unfaulted_run() {
     let world = World::load(board_world(0.02)).expect("board world");
@@ -195,9 +237,12 @@ fn field_keys_are_validated_with_their_range() {
     assert!(e.contains("explore") && e.contains("[0, 1)"), "{e}");
     let e = ConfigOverrides::parse(&["critic_field_blind_k=101".into()]).unwrap_err();
     assert!(e.contains("blind_k") && e.contains("[0, 100]"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_gain_prior=1.5".into()]).unwrap_err();
+    assert!(e.contains("gain_prior") && e.contains("[0, 1]"), "{e}");
     ConfigOverrides::parse(&[
         "critic_field_explore=0".into(),
         "critic_field_blind_k=0".into(),
+        "critic_field_gain_prior=0".into(),
     ])
-    .expect("0 turns exploration off");
+    .expect("0 turns exploration and the gain states off");
 }

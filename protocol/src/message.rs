@@ -468,14 +468,19 @@ pub struct FieldCritic {
     /// standard deviations of zero (squared Mahalanobis distance below `blind_k²`);
     /// in `[0, 100]`.
     pub blind_k: f32,
+    /// Miscalibrated light sensors: the prior variance of each opposite pair's gain
+    /// mismatch (the offset of the pair's difference per unit of mean reading: two
+    /// more estimated states, kept across light changes, since a gain is the
+    /// sensor's). 0 = the pairs are taken as calibrated; in `[0, 1]`.
+    pub gain_prior: f32,
 }
 
 impl Default for FieldCritic {
     /// The absolute compass robot of ch. 6/7 (codes 000 SW, 001 NW, 010 S, 011 W,
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
     /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
-    /// 6), `range_alpha` 0.3, `range_jump` 0.1, `explore` 1/50, `blind_k` 3
-    /// (docs/CONTROLLERS.md §3b gives the measurements).
+    /// 6), `range_alpha` 0.3, `range_jump` 0.1, `explore` 1/50, `blind_k` 3,
+    /// `gain_prior` 0 (docs/CONTROLLERS.md §3b gives the measurements).
     fn default() -> Self {
         FieldCritic {
             moves: [5, 3, 6, 4, 0, 2, 7, 1],
@@ -490,6 +495,7 @@ impl Default for FieldCritic {
             range_jump: 0.1,
             explore: 0.02,
             blind_k: 3.0,
+            gain_prior: 0.0,
         }
     }
 }

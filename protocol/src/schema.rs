@@ -47,7 +47,7 @@ pub const SCHEMA: &str = concat!(
     "range_slow: f32, range_k: f32, noise_rate: f32, noise_floor: f32 }\n",
     "FieldCritic = struct { moves: [u8; 8], forget: f32, gradient_prior: f32, k: f32, ",
     "change_k: f32, raw_k: f32, noise_rate: f32, baseline: f32, ",
-    "range_alpha: f32, range_jump: f32, explore: f32, blind_k: f32 }\n",
+    "range_alpha: f32, range_jump: f32, explore: f32, blind_k: f32, gain_prior: f32 }\n",
     "SensorFrame = struct { tick: u32, bump: Vec<bool, 8>, range: Vec<f32, 12>, ",
     "light: Vec<f32, 4>, extra: Vec<f32, 4> }\n",
     "MotorCommand = struct { tick: u32, motor: u8, telemetry: Telemetry }\n",

@@ -218,8 +218,8 @@ pub enum CriticConfigError {
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
     /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k`, `blind_k` in
-    /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha` in `[0, 1]`,
-    /// `range_jump` in `(0, 1]`, `explore` in `[0, 1)`.
+    /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha` and `gain_prior` in
+    /// `[0, 1]`, `range_jump` in `(0, 1]`, `explore` in `[0, 1)`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
     FieldMove(usize, u8),
@@ -245,8 +245,10 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     if !(c.baseline.is_finite() && (0.0..=MAX_BASELINE).contains(&c.baseline)) {
         return Err(CriticConfigError::Field("baseline", c.baseline));
     }
-    if !(c.range_alpha.is_finite() && (0.0..=1.0).contains(&c.range_alpha)) {
-        return Err(CriticConfigError::Field("range_alpha", c.range_alpha));
+    for (name, v) in [("range_alpha", c.range_alpha), ("gain_prior", c.gain_prior)] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            return Err(CriticConfigError::Field(name, v));
+        }
     }
     if !(c.range_jump.is_finite() && c.range_jump > 0.0 && c.range_jump <= 1.0) {
         return Err(CriticConfigError::Field("range_jump", c.range_jump));
@@ -301,7 +303,7 @@ impl fmt::Display for CriticConfigError {
                 let range = match *name {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
-                    "range_alpha" => "[0, 1]",
+                    "range_alpha" | "gain_prior" => "[0, 1]",
                     "explore" => "[0, 1)",
                     "range_jump" => "(0, 1]",
                     "baseline" => "[0, 1000]",
@@ -586,6 +588,7 @@ impl Critic {
                 range_jump: 0.0,
                 explore: 0.0,
                 blind_k: 0.0,
+                gain_prior: 0.0,
             },
         },
         range_params: TrackParams {
@@ -853,11 +856,13 @@ impl Persist for Critic {
 }
 
 /// Checkpoint words of [`CriticMode::Field`]'s state (all 0 in the other modes): the
-/// estimate `a, g_east, g_north`, the covariance's 9 words (row by row), the noise scale, the
+/// estimate `a, g_east, g_north, b_east, b_north` ([`field::STATES`]), the covariance's
+/// 25 words (row by row), the noise scale, the
 /// previous reading, then one word: samples (bits 0–15), started (16), an action
 /// known (17), the range beams started (18), the action (24–31); then the four filtered
 /// range beams; then where the robot is relative to its recent place (east, north).
-const FIELD_WORDS: u32 = 21;
+#[allow(clippy::cast_possible_truncation)] // 5 + 25 + 9 words
+const FIELD_WORDS: u32 = (field::STATES + field::STATES * field::STATES) as u32 + 9;
 
 /// Largest magnitude a field estimate word may have in a checkpoint: far beyond what
 /// readings in `[0, 1]` produce, small enough that every product stays finite.

@@ -62,8 +62,9 @@ pub fn displacement(moves: &[u8; 8], code: u8) -> Option<(f32, f32)> {
     OCTANTS.get(usize::from(octant)).copied()
 }
 
-/// Number of estimated quantities: `a`, `g_east`, `g_north`.
-pub const STATES: usize = 3;
+/// Number of estimated quantities: `a`, `g_east`, `g_north`, and the gain mismatches
+/// of the east–west and north–south pairs, `b_east`, `b_north`.
+pub const STATES: usize = 5;
 
 /// A light sensor reading at least this is taken as saturated (a light clamps at 1):
 /// a pair with one is not used for the gradient.
@@ -114,8 +115,25 @@ impl FieldTrack {
     /// noise scale is kept.
     fn restart(&mut self, z: f32, cfg: &FieldCritic, var_a: f32) {
         let g = cfg.gradient_prior;
-        self.theta = [z, 0.0, 0.0];
-        self.p = [[var_a, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, g]];
+        let [_, _, _, be, bn] = self.theta;
+        // The gain mismatches are the sensors', not the light's: a restart keeps them
+        // (a first start, from `ZERO`, begins them at 0 with variance `gain_prior`).
+        let (b, [pbe, pbn]) = if self.started {
+            ([be, bn], [self.p[3], self.p[4]])
+        } else {
+            let q = cfg.gain_prior;
+            ([0.0; 2], [[0.0, 0.0, 0.0, q, 0.0], [0.0, 0.0, 0.0, 0.0, q]])
+        };
+        let [_, _, _, bee, ben] = pbe;
+        let [_, _, _, bne, bnn] = pbn;
+        self.theta = [z, 0.0, 0.0, b[0], b[1]];
+        self.p = [
+            [var_a, 0.0, 0.0, 0.0, 0.0],
+            [0.0, g, 0.0, 0.0, 0.0],
+            [0.0, 0.0, g, 0.0, 0.0],
+            [0.0, 0.0, 0.0, bee, ben],
+            [0.0, 0.0, 0.0, bne, bnn],
+        ];
         self.prev = z;
     }
 
@@ -139,8 +157,8 @@ impl FieldTrack {
         let r = (core::f32::consts::PI / 4.0 * self.noise * self.noise).max(MIN_VARIANCE);
         let (dx, dy) = delta.unwrap_or((0.0, 0.0));
         self.predict(cfg, dx, dy);
-        let [[paa, _, _], _, _] = self.p;
-        let [a, _, _] = self.theta;
+        let paa = self.p[0][0];
+        let a = self.theta[0];
         let innovation = z - a;
         let s = paa + r;
         if cfg.change_k > 0.0
@@ -150,7 +168,7 @@ impl FieldTrack {
             self.restart(z, cfg, r);
             return 0;
         }
-        self.update([1.0, 0.0, 0.0], z, r);
+        self.update([1.0, 0.0, 0.0, 0.0, 0.0], z, r);
         self.update_pairs(cfg, sensors, r);
         if !(self.theta.iter().all(|x| x.is_finite())
             && self.p.iter().flatten().all(|x| x.is_finite()))
@@ -197,8 +215,8 @@ impl FieldTrack {
     /// `gᵀ P_g⁻¹ g < blind_k²`, as `gᵀ adj(P_g) g < blind_k² det(P_g)` (no division).
     /// A degenerate covariance (a gradient known exactly) is not blind.
     fn gradient_unknown(&self, blind_k: f32) -> bool {
-        let [_, ge, gn] = self.theta;
-        let [_, [_, pee, pen], [_, _, pnn]] = self.p;
+        let [_, ge, gn, _, _] = self.theta;
+        let [_, [_, pee, pen, _, _], [_, _, pnn, _, _], _, _] = self.p;
         let det = pee * pnn - pen * pen;
         let m = gn * gn * pee - 2.0 * ge * gn * pen + ge * ge * pnn;
         det > 0.0 && m < blind_k * blind_k * det
@@ -207,8 +225,8 @@ impl FieldTrack {
     /// Step 5's model verdict on a move `(dx, dy)`: the predicted change against its
     /// deviation.
     fn verdict(&self, k: f32, dx: f32, dy: f32) -> i32 {
-        let [_, ge, gn] = self.theta;
-        let [_, [_, pee, pen], [_, _, pnn]] = self.p;
+        let [_, ge, gn, _, _] = self.theta;
+        let [_, [_, pee, pen, _, _], [_, _, pnn, _, _], _, _] = self.p;
         let d = ge * dx + gn * dy;
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
         if d * d > k * k * v {
@@ -219,40 +237,51 @@ impl FieldTrack {
     }
 
     /// The opposite pairs' differences as measurements of the gradient:
-    /// `z_e − z_w = baseline·g_east` (and north–south), each of variance `8R` (two
-    /// sensors, each of four times the mean's variance).
+    /// `z_e − z_w = baseline·g_east + b_east·z̄` (and north–south), each of variance
+    /// `8R` (two sensors, each of four times the mean's variance). `b` is the pair's
+    /// gain mismatch (`γ_e − γ_w` for gains `1 + γ`), which offsets the difference by
+    /// that share of the pair's mean reading `z̄`; it stays 0 with `gain_prior` 0.
     fn update_pairs(&mut self, cfg: &FieldCritic, sensors: &[f32], r: f32) {
         let [n, e, s, w] = match sensors {
             [n, e, s, w] if cfg.baseline > 0.0 => [*n, *e, *s, *w],
             _ => return,
         };
         if e < SATURATED && w < SATURATED {
-            self.update([0.0, cfg.baseline, 0.0], e - w, 8.0 * r);
+            let level = (e + w) / 2.0;
+            self.update([0.0, cfg.baseline, 0.0, level, 0.0], e - w, 8.0 * r);
         }
         if n < SATURATED && s < SATURATED {
-            self.update([0.0, 0.0, cfg.baseline], n - s, 8.0 * r);
+            let level = (n + s) / 2.0;
+            self.update([0.0, 0.0, cfg.baseline, 0.0, level], n - s, 8.0 * r);
         }
     }
 
     /// Step 2: shift the estimate by the move and forget.
     fn predict(&mut self, cfg: &FieldCritic, dx: f32, dy: f32) {
-        let [a, ge, gn] = self.theta;
-        self.theta = [a + ge * dx + gn * dy, ge, gn];
-        // P ← T P Tᵀ with T = I + (row 0: dx at column 1, dy at column 2).
-        let [[paa, pae, pan], [_, pee, pen], [_, _, pnn]] = self.p;
-        let row0 = [
-            paa + dx * pae + dy * pan,
-            pae + dx * pee + dy * pen,
-            pan + dx * pen + dy * pnn,
-        ];
-        let [r0, r1, r2] = row0;
-        let p00 = r0 + dx * r1 + dy * r2;
-        let mut p = [[p00, r1, r2], [r1, pee, pen], [r2, pen, pnn]];
+        let [a, ge, gn, be, bn] = self.theta;
+        self.theta = [a + ge * dx + gn * dy, ge, gn, be, bn];
+        // P ← T P Tᵀ with T = I + (row 0: dx at column 1, dy at column 2): row and
+        // column 0 become `row0`, its own element `row0·(1, dx, dy, 0, 0)`.
+        let [p0, p1, p2, _, _] = self.p;
+        let mut row0 = [0.0f32; STATES];
+        for (((r, a), b), c) in row0.iter_mut().zip(&p0).zip(&p1).zip(&p2) {
+            *r = a + dx * b + dy * c;
+        }
+        let mut p = self.p;
+        for (row, r0) in p.iter_mut().zip(row0.iter()) {
+            row[0] = *r0;
+        }
+        p[0] = row0;
+        p[0][0] = row0[0] + dx * row0[1] + dy * row0[2];
+        let [_, [_, pee, ..], [_, _, pnn, ..], ..] = p;
         if pee + pnn < 2.0 * cfg.gradient_prior {
-            // `forget` < 1 (validated): the factor is finite and > 1, and scaling every
-            // element keeps P symmetric positive semi-definite.
+            // `forget` < 1 (validated): the factor is finite and > 1. Only the field's
+            // block (a, g) forgets — the gains are constant — and `P + (f − 1)·P_field`
+            // is a sum of positive semi-definite matrices, so P stays one.
             let f = 1.0 / (1.0 - cfg.forget);
-            p.iter_mut().flatten().for_each(|v| *v *= f);
+            for row in p.iter_mut().take(3) {
+                row.iter_mut().take(3).for_each(|v| *v *= f);
+            }
         }
         self.p = p;
     }
@@ -310,10 +339,24 @@ mod tests {
     /// `(x, y)` reading a light of strength 400 at `(lx, ly)`: `400/d²` clamped to 1,
     /// plus Gaussian noise σ.
     fn reading(x: f32, y: f32, lx: f32, ly: f32, sigma: f32, rng: &mut Rng) -> [f32; 4] {
+        gained_reading(x, y, (lx, ly), sigma, [1.0; 4], rng)
+    }
+
+    /// [`reading`] with per-sensor gains (north, east, south, west) on the clean value.
+    fn gained_reading(
+        x: f32,
+        y: f32,
+        (lx, ly): (f32, f32),
+        sigma: f32,
+        gains: [f32; 4],
+        rng: &mut Rng,
+    ) -> [f32; 4] {
         let offsets = [(0.0, 6.0), (6.0, 0.0), (0.0, -6.0), (-6.0, 0.0)];
+        let mut i = 0;
         offsets.map(|(ox, oy)| {
             let d2 = (x + ox - lx).powi(2) + (y + oy - ly).powi(2);
-            let clean = (400.0 / d2.max(1.0)).min(1.0);
+            let clean = (400.0 / d2.max(1.0)).min(1.0) * gains[i];
+            i += 1;
             // Box–Muller from two uniforms.
             let u1 = rng.uniform_f32(1e-7, 1.0);
             let u2 = rng.uniform_f32(0.0, 1.0);
@@ -330,6 +373,21 @@ mod tests {
             explore: 0.0,
             ..FieldCritic::default()
         };
+        score_with(&cfg, sigma, [1.0; 4], start, light, ticks).0
+    }
+
+    /// [`score`] with a configuration and sensor gains; also returns the estimate.
+    fn score_with(
+        cfg: &FieldCritic,
+        sigma: f32,
+        gains: [f32; 4],
+        start: (f32, f32),
+        light: (f32, f32),
+        ticks: usize,
+    ) -> ((u32, u32), FieldTrack) {
+        let cfg = *cfg;
+        let reading =
+            |x, y, lx, ly, sigma, rng: &mut Rng| gained_reading(x, y, (lx, ly), sigma, gains, rng);
         let mut rng = Rng::new(7);
         let mut t = FieldTrack::ZERO;
         let (mut x, mut y) = start;
@@ -356,7 +414,53 @@ mod tests {
                 _ => bad += 1,
             }
         }
-        (ok, bad)
+        ((ok, bad), t)
+    }
+
+    #[test]
+    fn a_pair_gain_mismatch_is_learned_with_gain_prior() {
+        // East and north read 10 % high, west and south 10 % low: each pair's
+        // difference is offset by a fifth of its level, which the calibrated model
+        // reads as a gradient towards north-east.
+        let gains = [1.1, 1.1, 0.9, 0.9];
+        let plain = FieldCritic {
+            explore: 0.0,
+            ..FieldCritic::default()
+        };
+        let gained = FieldCritic {
+            gain_prior: 1e-5,
+            ..plain
+        };
+        let light = (-70.0, -20.0);
+        let ((ok0, bad0), _) = score_with(&plain, 0.002, gains, (0.0, 0.0), light, 1500);
+        let ((ok1, bad1), mut t) = score_with(&gained, 0.002, gains, (0.0, 0.0), light, 1500);
+        assert!(
+            bad1 * 2 < bad0 && ok1 > ok0,
+            "calibrated model right {ok0}, wrong {bad0}; with gains right {ok1}, wrong {bad1}"
+        );
+        let [_, _, _, be, bn] = t.theta;
+        // Measured: 0.10 and 0.18 after 1,500 ticks (from 0, prior deviation 0.003).
+        assert!(
+            (0.05..0.3).contains(&be) && (0.05..0.3).contains(&bn),
+            "learned mismatches ({be}, {bn}), true (0.2, 0.2)"
+        );
+        // A new light restarts the field, not the sensors' gains.
+        assert_eq!(t.step(&gained, None, &[0.001; 4]), 0);
+        assert_eq!(t.theta, [0.001, 0.0, 0.0, be, bn], "restarted, gains kept");
+        // With calibrated sensors the mismatch states stay near 0 and cost little.
+        let ((ok2, bad2), t) = score_with(&gained, 0.002, [1.0; 4], (0.0, 0.0), light, 1500);
+        let ((ok3, bad3), _) = score_with(&plain, 0.002, [1.0; 4], (0.0, 0.0), light, 1500);
+        // Approaching a light, the pair differences grow with the level: some of that
+        // is taken for a mismatch (measured −0.07 and 0.02), at no cost in verdicts here.
+        let [_, _, _, be, bn] = t.theta;
+        assert!(
+            be.abs() < 0.1 && bn.abs() < 0.1,
+            "calibrated, learned ({be}, {bn})"
+        );
+        assert!(
+            ok2 * 10 > ok3 * 9 && bad2 <= bad3 + 10,
+            "calibrated sensors: with gains right {ok2}, wrong {bad2}; without {ok3}, {bad3}"
+        );
     }
 
     #[test]
@@ -424,7 +528,7 @@ mod tests {
         for _ in 0..100 {
             t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
         }
-        let [_, ge, gn] = t.theta;
+        let [_, ge, gn, _, _] = t.theta;
         assert!(ge > 0.0 && ge > 4.0 * gn.abs(), "gradient ({ge}, {gn})");
         // Without the pairs (baseline 0) nothing is learned about the gradient.
         let flat = FieldCritic {

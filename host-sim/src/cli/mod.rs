@@ -236,7 +236,8 @@ pub struct ExperimentArgs {
     /// critic_range_k, critic_noise_rate, critic_noise_floor, and the field critic's
     /// critic_field_forget, critic_field_prior, critic_field_k, critic_field_change_k,
     /// critic_field_raw_k, critic_field_noise_rate, critic_field_range_alpha,
-    /// critic_field_range_jump, critic_field_explore, critic_field_blind_k; docs/CONTROLLERS.md §3).
+    /// critic_field_range_jump, critic_field_explore, critic_field_blind_k,
+    /// critic_field_gain_prior; docs/CONTROLLERS.md §3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// No progress bar.

@@ -695,6 +695,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_field_range_jump" => cfg.critic.field.range_jump = num()?,
         "critic_field_explore" => cfg.critic.field.explore = num()?,
         "critic_field_blind_k" => cfg.critic.field.blind_k = num()?,
+        "critic_field_gain_prior" => cfg.critic.field.gain_prior = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
@@ -704,7 +705,8 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
                  critic_noise_rate, critic_noise_floor, critic_field_forget, \
                  critic_field_prior, critic_field_k, critic_field_change_k, critic_field_raw_k, \
                  critic_field_noise_rate, critic_field_range_alpha, \
-                 critic_field_range_jump, critic_field_explore, critic_field_blind_k)"
+                 critic_field_range_jump, critic_field_explore, critic_field_blind_k, \
+                 critic_field_gain_prior)"
             ));
         }
     }

@@ -77,6 +77,7 @@ pub fn golden_config() -> ControllerConfig {
                 range_jump: 0.1,
                 explore: 0.02,
                 blind_k: 3.0,
+                gain_prior: 0.0,
             },
         },
     }
@@ -181,6 +182,7 @@ pub fn largest_messages() -> Vec<Message> {
                 range_jump: f32::MAX,
                 explore: f32::MAX,
                 blind_k: f32::MAX,
+                gain_prior: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -299,7 +301,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
-            (f.clone(), f.clone()),
+            (f.clone(), f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -312,7 +314,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj), (ex, bk)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj), (ex, bk, gpr)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -343,6 +345,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     range_jump: rj,
                     explore: ex,
                     blind_k: bk,
+                    gain_prior: gpr,
                 },
             },
         );
