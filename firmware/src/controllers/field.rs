@@ -13,10 +13,12 @@
 //! 2. predict: `a ← a + g·Δ`, `P ← T P Tᵀ / λ` (`T` the same shift, `λ = 1 − forget`;
 //!    the forgetting stops once the gradient's variance reaches `gradient_prior`);
 //! 3. a field change (a light went out and the next came on): if the innovation
-//!    `(z − a)² > change_k² · (P_aa + R)`, the estimate restarts at `z` — no verdict;
+//!    `(z − a)² > change_k² · (P_aa + R)`, `a` and `g` restart at `z` — no verdict
+//!    (the pairs' gain mismatches `b`, the sensors' own, are kept);
 //! 4. update with the mean reading `z` (a measurement of `a`), then with each pair
-//!    difference `z_e − z_w = baseline·g_east` (variance `8R`), skipping a
-//!    pair with a saturated sensor;
+//!    difference `z_e − z_w = baseline·g_east + b_east·z̄_ew` (variance `8R`; `z̄_ew`
+//!    the pair's mean; `b` stays 0 unless `gain_prior` > 0), skipping a pair with a
+//!    saturated sensor;
 //! 5. the verdict on the move: if the raw change `(z_t − z_{t−1})² > raw_k² · 2R`, its
 //!    sign (near a light one move is visible above the noise); else the predicted
 //!    change `d = g·Δ` against its variance `v = Δᵀ P_g Δ`: reward if `d² > k² v` and
