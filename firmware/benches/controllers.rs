@@ -19,18 +19,26 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 use firmware::control_loop::ControlLoop;
+use firmware::controllers::field::{FieldTrack, displacement};
 use firmware::controllers::{AnyController, Controller, Inputs, SensorShape};
 use firmware::rng::Rng;
-use protocol::{ControllerConfig, Hello, MAX_FRAME, Message, SensorFrame, encode};
+use protocol::{
+    ControllerConfig, CriticMode, FieldCritic, Hello, MAX_FRAME, Message, SensorFrame, encode,
+};
 
 const FRAMES: usize = 1024;
 
-/// Readings that drift like a moving robot's, so the critic fires and learning runs.
-fn readings(shape: SensorShape, seed: u64) -> Vec<(Vec<bool>, Vec<f32>, Vec<f32>)> {
+/// Bump, range, light and extra readings of one frame.
+type Frame = (Vec<bool>, Vec<f32>, Vec<f32>, Vec<f32>);
+
+/// Readings that drift like a moving robot's, so the critic fires and learning runs
+/// (the extra channel, which the delayed-response controllers read, stays at 0).
+fn readings(shape: SensorShape, seed: u64) -> Vec<Frame> {
     let mut rng = Rng::new(seed);
     let mut range = vec![0.5f32; shape.range as usize];
     let mut light = vec![0.3f32; shape.light as usize];
     let mut bump = vec![false; shape.bump as usize];
+    let extra = vec![0.0f32; shape.extra as usize];
     (0..FRAMES)
         .map(|_| {
             range
@@ -40,7 +48,7 @@ fn readings(shape: SensorShape, seed: u64) -> Vec<(Vec<bool>, Vec<f32>, Vec<f32>
                 .iter_mut()
                 .for_each(|v| *v = (*v + rng.uniform_f32(-0.03, 0.03)).clamp(0.0, 1.0));
             bump.iter_mut().for_each(|b| *b = rng.next_f32() < 0.05);
-            (bump.clone(), range.clone(), light.clone())
+            (bump.clone(), range.clone(), light.clone(), extra.clone())
         })
         .collect()
 }
@@ -52,7 +60,7 @@ fn bench_step(c: &mut Criterion) {
         let shape = ctrl.sensor_shape();
         let inputs: Vec<Inputs> = readings(shape, 2)
             .iter()
-            .map(|(b, r, l)| Inputs::new(shape, b, r, l, &[]).unwrap().0)
+            .map(|(b, r, l, x)| Inputs::new(shape, b, r, l, x).unwrap().0)
             .collect();
         let mut i = 0usize;
         g.bench_function(f.kind.name(), |b| {
@@ -82,7 +90,7 @@ fn bench_handle_frame(c: &mut Criterion) {
         g.bench_function(f.kind.name(), |b| {
             b.iter_batched(
                 || {
-                    let (bump, range, light) = &frames[tick as usize % FRAMES];
+                    let (bump, range, light, extra) = &frames[tick as usize % FRAMES];
                     let mut s = SensorFrame {
                         tick,
                         ..SensorFrame::default()
@@ -90,6 +98,7 @@ fn bench_handle_frame(c: &mut Criterion) {
                     bump.iter().for_each(|x| s.bump.push(*x).unwrap());
                     range.iter().for_each(|x| s.range.push(*x).unwrap());
                     light.iter().for_each(|x| s.light.push(*x).unwrap());
+                    extra.iter().for_each(|x| s.extra.push(*x).unwrap());
                     let mut buf = [0u8; MAX_FRAME];
                     let n = encode(&Message::Sensor(s), &mut buf).unwrap();
                     tick += 1;
@@ -103,5 +112,54 @@ fn bench_handle_frame(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_step, bench_handle_frame);
+/// The field critic's light estimate alone (`FieldTrack::step`, one tick; by default and
+/// with the pairs' gain states, `gain_prior` > 0) and a whole crill-mlp tick with
+/// `critic=field`, on the same drifting readings: what `field` mode adds to a tick.
+fn bench_field(c: &mut Criterion) {
+    let mut g = c.benchmark_group("field");
+    let cfg = FieldCritic::default();
+    let lights: Vec<[f32; 4]> = readings(SensorShape::CRILL, 4)
+        .iter()
+        .map(|(_, _, l, _)| [l[0], l[1], l[2], l[3]])
+        .collect();
+    let mut t = FieldTrack::ZERO;
+    let mut i = 0usize;
+    g.bench_function("track_step", |b| {
+        b.iter(|| {
+            i = (i + 1) % FRAMES;
+            let delta = displacement(&cfg.moves, (i % 8) as u8);
+            black_box(t.step(&cfg, delta, black_box(&lights[i])))
+        })
+    });
+    let gains = FieldCritic {
+        gain_prior: 1e-5,
+        ..cfg
+    };
+    let mut t = FieldTrack::ZERO;
+    g.bench_function("track_step_gain_states", |b| {
+        b.iter(|| {
+            i = (i + 1) % FRAMES;
+            let delta = displacement(&gains.moves, (i % 8) as u8);
+            black_box(t.step(&gains, delta, black_box(&lights[i])))
+        })
+    });
+    let mut config = ControllerConfig::default();
+    config.critic.mode = CriticMode::Field;
+    let kind = AnyController::FOOTPRINT[0].kind;
+    let mut ctrl = AnyController::new(kind, &config, 1).unwrap();
+    let shape = ctrl.sensor_shape();
+    let inputs: Vec<Inputs> = readings(shape, 2)
+        .iter()
+        .map(|(b, r, l, x)| Inputs::new(shape, b, r, l, x).unwrap().0)
+        .collect();
+    g.bench_function(format!("step/{}", kind.name()), |b| {
+        b.iter(|| {
+            i = (i + 1) % FRAMES;
+            black_box(ctrl.step(black_box(&inputs[i])))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_step, bench_handle_frame, bench_field);
 criterion_main!(benches);
