@@ -106,29 +106,25 @@ impl FieldTrack {
         home: [0.0; 2],
     };
 
-    /// Starts at reading `z` with no knowledge of the gradient.
+    /// Starts at reading `z` with no knowledge of the gradient, and the pairs' gain
+    /// mismatches at 0 with variance `gain_prior`.
     fn start(&mut self, z: f32, cfg: &FieldCritic) {
         *self = FieldTrack::ZERO;
+        let q = cfg.gain_prior;
+        self.p[3][3] = q;
+        self.p[4][4] = q;
         self.restart(z, cfg, 1.0);
         self.started = true;
     }
 
     /// Restarts the field at reading `z` (a light changed): `a` and `g` forget, the
-    /// noise scale is kept.
+    /// noise scale and the pairs' gain mismatches (the sensors', not the light's) are
+    /// kept.
     fn restart(&mut self, z: f32, cfg: &FieldCritic, var_a: f32) {
         let g = cfg.gradient_prior;
         let [_, _, _, be, bn] = self.theta;
-        // The gain mismatches are the sensors', not the light's: a restart keeps them
-        // (a first start, from `ZERO`, begins them at 0 with variance `gain_prior`).
-        let (b, [pbe, pbn]) = if self.started {
-            ([be, bn], [self.p[3], self.p[4]])
-        } else {
-            let q = cfg.gain_prior;
-            ([0.0; 2], [[0.0, 0.0, 0.0, q, 0.0], [0.0, 0.0, 0.0, 0.0, q]])
-        };
-        let [_, _, _, bee, ben] = pbe;
-        let [_, _, _, bne, bnn] = pbn;
-        self.theta = [z, 0.0, 0.0, b[0], b[1]];
+        let [_, _, _, [_, _, _, bee, ben], [_, _, _, bne, bnn]] = self.p;
+        self.theta = [z, 0.0, 0.0, be, bn];
         self.p = [
             [var_a, 0.0, 0.0, 0.0, 0.0],
             [0.0, g, 0.0, 0.0, 0.0],
@@ -170,7 +166,7 @@ impl FieldTrack {
             self.restart(z, cfg, r);
             return 0;
         }
-        self.update([1.0, 0.0, 0.0, 0.0, 0.0], z, r);
+        self.update(active(cfg), [1.0, 0.0, 0.0, 0.0, 0.0], z, r);
         self.update_pairs(cfg, sensors, r);
         if !(self.theta.iter().all(|x| x.is_finite())
             && self.p.iter().flatten().all(|x| x.is_finite()))
@@ -250,11 +246,21 @@ impl FieldTrack {
         };
         if e < SATURATED && w < SATURATED {
             let level = (e + w) / 2.0;
-            self.update([0.0, cfg.baseline, 0.0, level, 0.0], e - w, 8.0 * r);
+            self.update(
+                active(cfg),
+                [0.0, cfg.baseline, 0.0, level, 0.0],
+                e - w,
+                8.0 * r,
+            );
         }
         if n < SATURATED && s < SATURATED {
             let level = (n + s) / 2.0;
-            self.update([0.0, 0.0, cfg.baseline, 0.0, level], n - s, 8.0 * r);
+            self.update(
+                active(cfg),
+                [0.0, 0.0, cfg.baseline, 0.0, level],
+                n - s,
+                8.0 * r,
+            );
         }
     }
 
@@ -264,16 +270,19 @@ impl FieldTrack {
         self.theta = [a + ge * dx + gn * dy, ge, gn, be, bn];
         // P ← T P Tᵀ with T = I + (row 0: dx at column 1, dy at column 2): row and
         // column 0 become `row0`, its own element `row0·(1, dx, dy, 0, 0)`.
+        let n = active(cfg);
         let [p0, p1, p2, _, _] = self.p;
         let mut row0 = [0.0f32; STATES];
-        for (((r, a), b), c) in row0.iter_mut().zip(&p0).zip(&p1).zip(&p2) {
+        for (((r, a), b), c) in row0.iter_mut().zip(&p0).zip(&p1).zip(&p2).take(n) {
             *r = a + dx * b + dy * c;
         }
         let mut p = self.p;
-        for (row, r0) in p.iter_mut().zip(row0.iter()) {
+        for (row, r0) in p.iter_mut().zip(row0.iter()).take(n) {
             row[0] = *r0;
         }
-        p[0] = row0;
+        for (v, r0) in p[0].iter_mut().zip(row0.iter()).take(n) {
+            *v = *r0;
+        }
         p[0][0] = row0[0] + dx * row0[1] + dy * row0[2];
         let [_, [_, pee, ..], [_, _, pnn, ..], ..] = p;
         if pee + pnn < 2.0 * cfg.gradient_prior {
@@ -281,34 +290,53 @@ impl FieldTrack {
             // block (a, g) forgets — the gains are constant — and `P + (f − 1)·P_field`
             // is a sum of positive semi-definite matrices, so P stays one.
             let f = 1.0 / (1.0 - cfg.forget);
-            for row in p.iter_mut().take(3) {
-                row.iter_mut().take(3).for_each(|v| *v *= f);
+            for row in p.iter_mut().take(FIELD_STATES) {
+                row.iter_mut().take(FIELD_STATES).for_each(|v| *v *= f);
             }
         }
         self.p = p;
     }
 
     /// A scalar Kalman update: measurement `y = h·θ + noise` of variance `r`.
-    fn update(&mut self, h: [f32; STATES], y: f32, r: f32) {
-        let ph: [f32; STATES] = self.p.map(|row| dot(&row, &h));
-        let s = dot(&h, &ph) + r;
+    /// Over the first `n` states only ([`active`]).
+    fn update(&mut self, n: usize, h: [f32; STATES], y: f32, r: f32) {
+        let mut ph = [0.0f32; STATES];
+        for (v, row) in ph.iter_mut().zip(&self.p).take(n) {
+            *v = dot(n, row, &h);
+        }
+        let s = dot(n, &h, &ph) + r;
         if !(s > 0.0 && s.is_finite()) {
             return;
         }
-        let e = y - dot(&h, &self.theta);
-        for (t, k) in self.theta.iter_mut().zip(ph.iter()) {
+        let e = y - dot(n, &h, &self.theta);
+        for (t, k) in self.theta.iter_mut().zip(ph.iter()).take(n) {
             *t += k / s * e;
         }
-        for (row, ki) in self.p.iter_mut().zip(ph.iter()) {
-            for (v, kj) in row.iter_mut().zip(ph.iter()) {
+        for (row, ki) in self.p.iter_mut().zip(ph.iter()).take(n) {
+            for (v, kj) in row.iter_mut().zip(ph.iter()).take(n) {
                 *v -= ki * kj / s;
             }
         }
     }
 }
 
-fn dot(a: &[f32; STATES], b: &[f32; STATES]) -> f32 {
-    a.iter().zip(b.iter()).map(|(x, y)| x * y).sum()
+/// The states the filter runs: the field's three (`a`, `g`), and the pairs' gain
+/// mismatches only with `gain_prior` > 0. Without it their rows of `P` stay 0 and
+/// leaving them out changes no result, only the work (a third of a tick's filter).
+fn active(cfg: &FieldCritic) -> usize {
+    if cfg.gain_prior > 0.0 {
+        STATES
+    } else {
+        FIELD_STATES
+    }
+}
+
+/// `a`, `g_east`, `g_north`: the states that are the light field's.
+const FIELD_STATES: usize = 3;
+
+/// `a · b` over the first `n` elements.
+fn dot(n: usize, a: &[f32; STATES], b: &[f32; STATES]) -> f32 {
+    a.iter().zip(b.iter()).take(n).map(|(x, y)| x * y).sum()
 }
 
 /// The mean of `xs` (`None` when empty).
@@ -353,12 +381,16 @@ mod tests {
         gains: [f32; 4],
         rng: &mut Rng,
     ) -> [f32; 4] {
-        let offsets = [(0.0, 6.0), (6.0, 0.0), (0.0, -6.0), (-6.0, 0.0)];
-        let mut i = 0;
-        offsets.map(|(ox, oy)| {
+        let [gn, ge, gs, gw] = gains;
+        let sensors = [
+            (0.0, 6.0, gn),
+            (6.0, 0.0, ge),
+            (0.0, -6.0, gs),
+            (-6.0, 0.0, gw),
+        ];
+        sensors.map(|(ox, oy, gain)| {
             let d2 = (x + ox - lx).powi(2) + (y + oy - ly).powi(2);
-            let clean = (400.0 / d2.max(1.0)).min(1.0) * gains[i];
-            i += 1;
+            let clean = (400.0 / d2.max(1.0)).min(1.0) * gain;
             // Box–Muller from two uniforms.
             let u1 = rng.uniform_f32(1e-7, 1.0);
             let u2 = rng.uniform_f32(0.0, 1.0);
