@@ -6,12 +6,15 @@
 //! What holds and is guarded here: on σ 0.02 the field critic completes many runs
 //! where the thesis critic completes none; its exploration while the light is out of
 //! sight lifts merge-v1's completions; with quiet but miscalibrated sensors the
-//! pair-gain states lift both variants; the σ 0.05 target (≥ 9/12 each) is met; a run
-//! with it restored from checkpoints equals the unfaulted run bit for bit; a robot
-//! whose motor codes are not compass moves is refused with the world named. The σ 0.02
-//! targets (≥ 11/12, ≥ 54/60) are NOT met (figures in docs/CONTROLLERS.md §3b): those
-//! tests are `#[ignore]`d with the measured figures in the reason rather than weakened;
-//! `cargo test -p host-sim --test issue_14_field_critic -- --ignored` runs them.
+//! pair-gain states lift both variants; the noisy board's learning rates
+//! (`--set profile=board`: the field critic with η_r 1, η_p 0.2) lift both variants
+//! under noise; with them the σ 0.02 seeds 2–6 target (≥ 54/60 each) and the σ 0.05
+//! target (≥ 9/12 each) are met; a run with the field critic restored from checkpoints
+//! equals the unfaulted run bit for bit; a robot whose motor codes are not compass moves
+//! is refused with the world named. The σ 0.02 seed 1 target (≥ 11/12) is NOT met
+//! (figures in docs/CONTROLLERS.md §3b): that test is `#[ignore]`d with the measured
+//! figures in the reason rather than weakened;
+//! `cargo test -p host-sim --test issue_14_field_critic -- --ignored` runs it.
 
 // Test code may panic and cast freely (protocol/README.md "Panic contract").
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -51,6 +54,12 @@ fn run_merge(world: PathBuf, seed: u64, critic: &str) -> Report {
     )
 }
 
+/// `experiment merge` of crill-mlp and merge-v1 with the noisy board's configuration
+/// (`--set profile=board`, [`ControllerConfig::noisy_board`]).
+fn run_board(world: PathBuf, seed: u64) -> Report {
+    run_variants(world, seed, &["crill-mlp", "merge-v1"], &["profile=board"])
+}
+
 /// `experiment merge` of `variants` with `--set` pairs `sets`.
 fn run_variants(world: PathBuf, seed: u64, variants: &[&str], sets: &[&str]) -> Report {
     let exp = experiments::experiment("merge").expect("merge experiment");
@@ -82,20 +91,21 @@ fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
 }
 
 #[test]
-#[ignore = "target not met: field critic 9/12 (crill-mlp), 9/12 (merge-v1) at σ 0.02, seed 1; 10/12, 11/12 with exploration off (docs/CONTROLLERS.md §3b)"]
-fn field_critic_completes_11_of_12_at_sigma_002_seed_1() {
-    let r = run_merge(board_world(0.02), 1, "field");
+#[ignore = "target not met: 10/12 (crill-mlp), 10/12 (merge-v1) with profile=board at σ 0.02, seed 1; seeds 1–40: 442/480, 422/480 (docs/CONTROLLERS.md §3b)"]
+fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
+    let r = run_board(board_world(0.02), 1);
     for v in &r.variants {
         assert!(v.successes >= 11, "{}: {} of 12", v.name, v.successes);
     }
 }
 
+/// Measured: 55/60 (crill-mlp), 56/60 (merge-v1); the field critic at the thesis'
+/// learning rates 52/60, 47/60.
 #[test]
-#[ignore = "target not met: field critic 52/60 (crill-mlp), 47/60 (merge-v1) at σ 0.02, seeds 2–6; the thesis critic without noise: 54/60, 55/60 (docs/CONTROLLERS.md §3b)"]
-fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
+fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let mut total = [0u32; 2];
     for seed in 2..=6 {
-        let r = run_merge(board_world(0.02), seed, "field");
+        let r = run_board(board_world(0.02), seed);
         for (t, v) in total.iter_mut().zip(&r.variants) {
             *t += v.successes;
         }
@@ -106,12 +116,46 @@ fn field_critic_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     );
 }
 
-/// Measured: 10/12 (crill-mlp), 9/12 (merge-v1); with exploration off 9/12 and 5/12.
+/// Measured: 11/12 (crill-mlp), 11/12 (merge-v1); the field critic at the thesis'
+/// learning rates 10/12, 9/12.
 #[test]
-fn field_critic_completes_9_of_12_at_sigma_005_seed_1() {
-    let r = run_merge(board_world(0.05), 1, "field");
+fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
+    let r = run_board(board_world(0.05), 1);
     for v in &r.variants {
         assert!(v.successes >= 9, "{}: {} of 12", v.name, v.successes);
+    }
+}
+
+/// The noisy board's learning rates (`profile=board`, docs/CONTROLLERS.md §3b
+/// "Learning rates") against the thesis' with the same field critic. Measured at σ 0.05,
+/// seeds 7–11 (60 runs per variant): crill-mlp 51 against 44, merge-v1 54 against 35
+/// (seeds 1–40 at σ 0.05: +91, +140 of 480). The test asks for about half the smaller
+/// gain.
+#[test]
+fn board_learning_rates_lift_completions_under_noise() {
+    let count = |sets: &[&str]| -> Vec<u32> {
+        let mut total = vec![0, 0];
+        for seed in 7..=11 {
+            let r = run_variants(board_world(0.05), seed, &["crill-mlp", "merge-v1"], sets);
+            for (t, s) in total.iter_mut().zip(successes(&r)) {
+                *t += s;
+            }
+        }
+        total
+    };
+    let board = count(&["profile=board"]);
+    let field = count(&["critic=field"]);
+    eprintln!(
+        "σ 0.05, seeds 7–11, crill-mlp / merge-v1: profile=board {board:?}, critic=field {field:?} of 60"
+    );
+    for (name, (b, f)) in ["crill-mlp", "merge-v1"]
+        .iter()
+        .zip(board.iter().zip(field.iter()))
+    {
+        assert!(
+            b >= &(f + 4),
+            "{name}: profile=board {b}, critic=field {f} of 60"
+        );
     }
 }
 
@@ -245,4 +289,44 @@ fn field_keys_are_validated_with_their_range() {
         "critic_field_gain_prior=0".into(),
     ])
     .expect("0 turns exploration and the gain states off");
+}
+
+#[test]
+fn the_board_profile_sets_the_field_critic_and_its_rates_and_later_keys_override_it() {
+    let mut cfg = ControllerConfig::default();
+    ConfigOverrides::parse(&["profile=board".into()])
+        .expect("profile=board")
+        .apply(&mut cfg);
+    assert_eq!(cfg, ControllerConfig::noisy_board());
+    assert_eq!(cfg.critic.mode, CriticMode::Field);
+    assert_eq!((cfg.eta_reward, cfg.eta_punish), (1.0, 0.2));
+    // Only the critic mode and the rates: a variant's own settings stay.
+    let mut cfg = ControllerConfig {
+        init_weight: 0.5,
+        ..ControllerConfig::default()
+    };
+    ConfigOverrides::parse(&["profile=board".into(), "eta_punish=0.05".into()])
+        .expect("profile, then a rate")
+        .apply(&mut cfg);
+    assert_eq!(
+        (
+            cfg.critic.mode,
+            cfg.eta_reward,
+            cfg.eta_punish,
+            cfg.init_weight
+        ),
+        (CriticMode::Field, 1.0, 0.05, 0.5)
+    );
+    ConfigOverrides::parse(&["profile=thesis".into()])
+        .expect("profile=thesis")
+        .apply(&mut cfg);
+    assert_eq!(
+        (cfg.critic.mode, cfg.eta_reward, cfg.eta_punish),
+        (CriticMode::Thesis, 0.3, 0.1)
+    );
+    let e = ConfigOverrides::parse(&["profile=lab".into()]).unwrap_err();
+    assert!(
+        e.contains("profile=lab") && e.contains("thesis, board"),
+        "{e}"
+    );
 }

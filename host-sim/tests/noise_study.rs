@@ -182,6 +182,10 @@ fn bad_noise_options_are_refused_with_what_is_wrong() {
         (vec!["--gain", "1.5"], "--gain: must be in [0, 1)"),
         (vec!["--bits", "20"], "--bits: must be in 1..=16"),
         (vec!["--set", "critic=thesis"], "use --critics"),
+        (
+            vec!["--set", "profile=board"],
+            "--set profile=…: the noise study sets the critic",
+        ),
     ] {
         let out = host_sim().args(SMALL).args(&args).output().expect("runs");
         assert!(!out.status.success(), "{args:?} accepted");

@@ -602,7 +602,9 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// Changes to every selected variant's configuration (`--set KEY=VALUE`), for
 /// investigating why a result holds or not. Recorded in the report (`overrides`).
 ///
-/// Keys: `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
+/// Keys: `profile` (`thesis` | `board`: the critic mode and learning rates of
+/// [`ControllerConfig::default`] or [`ControllerConfig::noisy_board`]; keys after it
+/// override it), `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
 /// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`), `critic`
@@ -664,6 +666,16 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
             .map_err(|_| format!("--set {k}={v}: expected one of {}", names.join(", ")))
     }
     match k {
+        "profile" => {
+            let p = match v {
+                "thesis" => ControllerConfig::default(),
+                "board" => ControllerConfig::noisy_board(),
+                _ => return Err(format!("--set {k}={v}: expected one of thesis, board")),
+            };
+            cfg.critic.mode = p.critic.mode;
+            cfg.eta_reward = p.eta_reward;
+            cfg.eta_punish = p.eta_punish;
+        }
         "eta_reward" => cfg.eta_reward = num()?,
         "eta_punish" => cfg.eta_punish = num()?,
         "init_weight" => cfg.init_weight = num()?,
@@ -698,7 +710,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_field_gain_prior" => cfg.critic.field.gain_prior = num()?,
         _ => {
             return Err(format!(
-                "--set {k}: unknown key (keys: eta_reward, eta_punish, init_weight, \
+                "--set {k}: unknown key (keys: profile, eta_reward, eta_punish, init_weight, \
                  module_training, gate_rule, range_threshold, light_deadband, light_combine, \
                  range_combine, signal_merge, critic, critic_light_fast, critic_light_slow, \
                  critic_light_k, critic_range_fast, critic_range_slow, critic_range_k, \

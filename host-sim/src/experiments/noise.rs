@@ -9,8 +9,10 @@
 //!   board with quantisation and miscalibration but no noise).
 //! - **Critics** are named presets of configuration overrides applied through
 //!   `--set` ([`super::ConfigOverrides`]): `thesis` (none: the thesis' critic) and
-//!   `robust` (`critic=robust`) and `field` (`critic=field`), offered when this build's configuration knows the
-//!   key. Further `--set` items apply to every point after the preset.
+//!   `robust` (`critic=robust`), `field` (`critic=field`) and `board` (`profile=board`:
+//!   the field critic with the learning rates of
+//!   [`protocol::ControllerConfig::noisy_board`]), offered when this build's
+//!   configuration knows the key. Further `--set` items apply to every point after the preset.
 //! - **Runs and seeds** are those of the other experiments: run `r` of variant `v` has
 //!   the same seeds at every point (common random numbers: a level differs from the
 //!   next only by its sensor models), `--shard i/n` shards each point's runs as
@@ -48,7 +50,7 @@ pub struct CriticPreset {
 }
 
 /// Every critic preset, in report order.
-pub const CRITICS: [CriticPreset; 3] = [
+pub const CRITICS: [CriticPreset; 4] = [
     CriticPreset {
         name: "thesis",
         set: &[],
@@ -60,6 +62,10 @@ pub const CRITICS: [CriticPreset; 3] = [
     CriticPreset {
         name: "field",
         set: &["critic=field"],
+    },
+    CriticPreset {
+        name: "board",
+        set: &["profile=board"],
     },
 ];
 
@@ -404,10 +410,16 @@ pub fn run(s: &NoiseSettings) -> Result<NoiseReport, ExperimentError> {
     let exp = experiment();
     let critics = select_critics(s.critics.as_deref())?;
     let levels = levels(&s.sigmas, s.bits, s.gain)?;
-    if s.base.overrides.pairs.iter().any(|(k, _)| k == "critic") {
-        return Err(ExperimentError::Usage(
-            "--set critic=…: the noise study sets the critic itself; use --critics".into(),
-        ));
+    if let Some((k, _)) = s
+        .base
+        .overrides
+        .pairs
+        .iter()
+        .find(|(k, _)| k == "critic" || k == "profile")
+    {
+        return Err(ExperimentError::Usage(format!(
+            "--set {k}=…: the noise study sets the critic itself; use --critics"
+        )));
     }
     let (world, tick_limit) =
         super::resolve_world(&exp, s.base.world.as_deref(), s.base.tick_limit)?;
