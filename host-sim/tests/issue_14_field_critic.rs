@@ -7,7 +7,7 @@
 //! where the thesis critic completes none; its exploration while the light is out of
 //! sight lifts merge-v1's completions; with quiet but miscalibrated sensors the
 //! pair-gain states lift both variants; the noisy board's learning rates
-//! (`--set profile=board`: the field critic with η_r 1, η_p 0.2) lift both variants
+//! (`--set profile=board`: the field critic with η_r 1, η_p 0.2, weights ±0.5) lift both variants
 //! under noise; with them the σ 0.02 seeds 2–6 target (≥ 54/60 each) and the σ 0.05
 //! target (≥ 9/12 each) are met; a run with the field critic restored from checkpoints
 //! equals the unfaulted run bit for bit; a robot whose motor codes are not compass moves
@@ -24,7 +24,7 @@ use std::path::PathBuf;
 use host_sim::experiments::{self, ConfigOverrides, Settings};
 use host_sim::report::Report;
 use host_sim::world::World;
-use protocol::{ControllerConfig, ControllerKind, CriticMode};
+use protocol::{ControllerConfig, ControllerKind, CriticMode, GateRule};
 
 #[path = "common/flaky.rs"]
 mod flaky;
@@ -91,7 +91,7 @@ fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
 }
 
 #[test]
-#[ignore = "target not met: 10/12 (crill-mlp), 10/12 (merge-v1) with profile=board at σ 0.02, seed 1; seeds 1–40: 442/480, 422/480 (docs/CONTROLLERS.md §3b)"]
+#[ignore = "target not met: 10/12 (crill-mlp), 10/12 (merge-v1) with profile=board at σ 0.02, seed 1; seeds 1–40: 446/480, 444/480 (docs/CONTROLLERS.md §3b)"]
 fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
     let r = run_board(board_world(0.02), 1);
     for v in &r.variants {
@@ -99,8 +99,8 @@ fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
     }
 }
 
-/// Measured: 55/60 (crill-mlp), 56/60 (merge-v1); the field critic at the thesis'
-/// learning rates 52/60, 47/60.
+/// Measured: 57/60 (crill-mlp), 56/60 (merge-v1); the field critic with the thesis'
+/// learner settings 52/60, 47/60.
 #[test]
 fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let mut total = [0u32; 2];
@@ -116,8 +116,8 @@ fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     );
 }
 
-/// Measured: 11/12 (crill-mlp), 11/12 (merge-v1); the field critic at the thesis'
-/// learning rates 10/12, 9/12.
+/// Measured: 12/12 (crill-mlp), 11/12 (merge-v1); the field critic with the thesis'
+/// learner settings 10/12, 9/12.
 #[test]
 fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
     let r = run_board(board_world(0.05), 1);
@@ -126,11 +126,11 @@ fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
     }
 }
 
-/// The noisy board's learning rates (`profile=board`, docs/CONTROLLERS.md §3b
-/// "Learning rates") against the thesis' with the same field critic. Measured at σ 0.05,
-/// seeds 7–11 (60 runs per variant): crill-mlp 51 against 44, merge-v1 54 against 35
-/// (seeds 1–40 at σ 0.05: +91, +140 of 480). The test asks for about half the smaller
-/// gain.
+/// The noisy board's learner settings (`profile=board`, docs/CONTROLLERS.md §3b "The
+/// learner's settings") against the thesis' with the same field critic. Measured at
+/// σ 0.05, seeds 7–11 (60 runs per variant): crill-mlp 58 against 44, merge-v1 54
+/// against 35 (seeds 1–40 at σ 0.05: +114, +160 of 480). The test asks for half the
+/// smaller gain.
 #[test]
 fn board_learning_rates_lift_completions_under_noise() {
     let count = |sets: &[&str]| -> Vec<u32> {
@@ -299,10 +299,13 @@ fn the_board_profile_sets_the_field_critic_and_its_rates_and_later_keys_override
         .apply(&mut cfg);
     assert_eq!(cfg, ControllerConfig::noisy_board());
     assert_eq!(cfg.critic.mode, CriticMode::Field);
-    assert_eq!((cfg.eta_reward, cfg.eta_punish), (1.0, 0.2));
-    // Only the critic mode and the rates: a variant's own settings stay.
+    assert_eq!(
+        (cfg.eta_reward, cfg.eta_punish, cfg.init_weight),
+        (1.0, 0.2, 0.5)
+    );
+    // Only the critic mode and the learner's settings: a variant's own settings stay.
     let mut cfg = ControllerConfig {
-        init_weight: 0.5,
+        gate_rule: GateRule::Share,
         ..ControllerConfig::default()
     };
     ConfigOverrides::parse(&["profile=board".into(), "eta_punish=0.05".into()])
@@ -313,16 +316,21 @@ fn the_board_profile_sets_the_field_critic_and_its_rates_and_later_keys_override
             cfg.critic.mode,
             cfg.eta_reward,
             cfg.eta_punish,
-            cfg.init_weight
+            cfg.gate_rule
         ),
-        (CriticMode::Field, 1.0, 0.05, 0.5)
+        (CriticMode::Field, 1.0, 0.05, GateRule::Share)
     );
     ConfigOverrides::parse(&["profile=thesis".into()])
         .expect("profile=thesis")
         .apply(&mut cfg);
     assert_eq!(
-        (cfg.critic.mode, cfg.eta_reward, cfg.eta_punish),
-        (CriticMode::Thesis, 0.3, 0.1)
+        (
+            cfg.critic.mode,
+            cfg.eta_reward,
+            cfg.eta_punish,
+            cfg.init_weight
+        ),
+        (CriticMode::Thesis, 0.3, 0.1, 0.1)
     );
     let e = ConfigOverrides::parse(&["profile=lab".into()]).unwrap_err();
     assert!(

@@ -326,14 +326,16 @@ impl Default for ControllerConfig {
 
 impl ControllerConfig {
     /// For a board whose sensors are noisy or miscalibrated: [`CriticMode::Field`]
-    /// with η_r 1 and η_p 0.2, everything else as in [`ControllerConfig::default`] (the
-    /// thesis'). The field critic judges moves the thesis' critic cannot see through
-    /// noise, and with it these rates complete more runs than the thesis' 0.3 / 0.1 at
-    /// every noise level measured (docs/CONTROLLERS.md §3b, "Learning rates").
+    /// with η_r 1, η_p 0.2 and initial weights ±0.5, everything else as in
+    /// [`ControllerConfig::default`] (the thesis'). The field critic judges moves the
+    /// thesis' critic cannot see through noise; with it these learner settings complete
+    /// more runs than the thesis' 0.3 / 0.1 / ±0.1 on every world measured, every leg of
+    /// the light sequence is faster (docs/CONTROLLERS.md §3b, "The learner's settings").
     pub fn noisy_board() -> Self {
         let mut c = ControllerConfig {
             eta_reward: 1.0,
             eta_punish: 0.2,
+            init_weight: 0.5,
             ..ControllerConfig::default()
         };
         c.critic.mode = CriticMode::Field;

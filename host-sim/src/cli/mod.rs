@@ -229,8 +229,9 @@ pub struct ExperimentArgs {
           value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_CHECKPOINT_EVERY)))]
     pub checkpoint_every: Option<u32>,
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
-    /// profile = thesis|board (critic mode and learning rates; board = the field critic
-    /// with eta_reward 1, eta_punish 0.2), eta_reward, eta_punish, init_weight,
+    /// profile = thesis|board (critic mode, learning rates, initial weights; board = the
+    /// field critic with eta_reward 1, eta_punish 0.2, init_weight 0.5), eta_reward,
+    /// eta_punish, init_weight,
     /// module_training, gate_rule,
     /// range_threshold, light_deadband, light_combine, range_combine, signal_merge,
     /// critic = thesis|robust|field, the robust critic's critic_light_fast,

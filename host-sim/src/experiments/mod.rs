@@ -602,7 +602,8 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// Changes to every selected variant's configuration (`--set KEY=VALUE`), for
 /// investigating why a result holds or not. Recorded in the report (`overrides`).
 ///
-/// Keys: `profile` (`thesis` | `board`: the critic mode and learning rates of
+/// Keys: `profile` (`thesis` | `board`: the critic mode, learning rates and initial
+/// weights of
 /// [`ControllerConfig::default`] or [`ControllerConfig::noisy_board`]; keys after it
 /// override it), `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
@@ -675,6 +676,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
             cfg.critic.mode = p.critic.mode;
             cfg.eta_reward = p.eta_reward;
             cfg.eta_punish = p.eta_punish;
+            cfg.init_weight = p.init_weight;
         }
         "eta_reward" => cfg.eta_reward = num()?,
         "eta_punish" => cfg.eta_punish = num()?,
