@@ -19,6 +19,7 @@
 // Test code may panic and cast freely (protocol/README.md "Panic contract").
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 
 use host_sim::experiments::{self, ConfigOverrides, Settings};
@@ -79,6 +80,33 @@ fn successes(r: &Report) -> Vec<u32> {
     r.variants.iter().map(|v| v.successes).collect()
 }
 
+/// Completed runs of crill-mlp and merge-v1, each summed over `seeds`, in `world` with
+/// `--set` pairs `sets`.
+fn totals(world: PathBuf, seeds: RangeInclusive<u64>, sets: &[&str]) -> [u32; 2] {
+    let mut total = [0, 0];
+    for seed in seeds {
+        let r = run_variants(world.clone(), seed, &["crill-mlp", "merge-v1"], sets);
+        for (t, s) in total.iter_mut().zip(successes(&r)) {
+            *t += s;
+        }
+    }
+    total
+}
+
+/// Asserts that each of crill-mlp and merge-v1 completes at least `gain` more of its
+/// `of` runs with the setting named first than with the one named second.
+fn assert_lifts(with: (&str, [u32; 2]), without: (&str, [u32; 2]), gain: u32, of: u32) {
+    for (i, name) in ["crill-mlp", "merge-v1"].iter().enumerate() {
+        let (a, b) = (with.1[i], without.1[i]);
+        assert!(
+            a >= b + gain,
+            "{name}: {} {a}, {} {b} of {of}",
+            with.0,
+            without.0
+        );
+    }
+}
+
 #[test]
 fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
     // Measured (seed 1): thesis 0/12, 0/12; field 9/12 crill-mlp, 9/12 merge-v1.
@@ -133,30 +161,12 @@ fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
 /// smaller gain.
 #[test]
 fn board_learning_rates_lift_completions_under_noise() {
-    let count = |sets: &[&str]| -> Vec<u32> {
-        let mut total = vec![0, 0];
-        for seed in 7..=11 {
-            let r = run_variants(board_world(0.05), seed, &["crill-mlp", "merge-v1"], sets);
-            for (t, s) in total.iter_mut().zip(successes(&r)) {
-                *t += s;
-            }
-        }
-        total
-    };
-    let board = count(&["profile=board"]);
-    let field = count(&["critic=field"]);
+    let board = totals(board_world(0.05), 7..=11, &["profile=board"]);
+    let field = totals(board_world(0.05), 7..=11, &["critic=field"]);
     eprintln!(
         "σ 0.05, seeds 7–11, crill-mlp / merge-v1: profile=board {board:?}, critic=field {field:?} of 60"
     );
-    for (name, (b, f)) in ["crill-mlp", "merge-v1"]
-        .iter()
-        .zip(board.iter().zip(field.iter()))
-    {
-        assert!(
-            b >= &(f + 4),
-            "{name}: profile=board {b}, critic=field {f} of 60"
-        );
-    }
+    assert_lifts(("profile=board", board), ("critic=field", field), 7, 60);
 }
 
 /// Exploration while the light is out of sight (docs/CONTROLLERS.md §3b) is what lifts
@@ -192,30 +202,16 @@ fn gain_world() -> PathBuf {
 /// 480). The test asks for about half the smaller gain.
 #[test]
 fn gain_states_lift_completions_with_miscalibrated_quiet_sensors() {
-    let count = |sets: &[&str]| -> Vec<u32> {
-        let mut total = vec![0, 0];
-        for seed in 1..=10 {
-            let r = run_variants(gain_world(), seed, &["crill-mlp", "merge-v1"], sets);
-            for (t, s) in total.iter_mut().zip(successes(&r)) {
-                *t += s;
-            }
-        }
-        total
-    };
-    let on = count(&["critic=field", "critic_field_gain_prior=1e-5"]);
-    let off = count(&["critic=field"]);
+    let on = totals(
+        gain_world(),
+        1..=10,
+        &["critic=field", "critic_field_gain_prior=1e-5"],
+    );
+    let off = totals(gain_world(), 1..=10, &["critic=field"]);
     eprintln!(
         "gain only, seeds 1–10, crill-mlp / merge-v1: gain states {on:?}, without {off:?} of 120"
     );
-    for (name, (on, off)) in ["crill-mlp", "merge-v1"]
-        .iter()
-        .zip(on.iter().zip(off.iter()))
-    {
-        assert!(
-            on >= &(off + 7),
-            "{name}: gain states {on}, without {off} of 120"
-        );
-    }
+    assert_lifts(("gain states", on), ("without", off), 7, 120);
 }
 
 #[test]
