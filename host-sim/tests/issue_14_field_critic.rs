@@ -6,9 +6,9 @@
 //! What holds and is guarded here: on σ 0.02 the field critic completes many runs
 //! where the thesis critic completes none; its exploration while the light is out of
 //! sight lifts merge-v1's completions; with quiet but miscalibrated sensors the
-//! pair-gain states lift both variants; the noisy board's learning rates
-//! (`--set profile=board`: the field critic with η_r 1, η_p 0.2, weights ±0.5) lift both variants
-//! under noise; with them the σ 0.02 seeds 2–6 target (≥ 54/60 each) and the σ 0.05
+//! pair-gain states lift both variants; the noisy board's learner settings
+//! (`--set profile=board`: the field critic with η_r 1, η_p 0.2, weights ±0.5) lift
+//! both variants under noise; with them the σ 0.02 seeds 2–6 target (≥ 54/60 each) and the σ 0.05
 //! target (≥ 9/12 each) are met; a run with the field critic restored from checkpoints
 //! equals the unfaulted run bit for bit; a robot whose motor codes are not compass moves
 //! is refused with the world named. The σ 0.02 seed 1 target (≥ 11/12) is NOT met
@@ -131,13 +131,7 @@ fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
 /// learner settings 52/60, 47/60.
 #[test]
 fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
-    let mut total = [0u32; 2];
-    for seed in 2..=6 {
-        let r = run_board(board_world(0.02), seed);
-        for (t, v) in total.iter_mut().zip(&r.variants) {
-            *t += v.successes;
-        }
-    }
+    let total = totals(board_world(0.02), 2..=6, &["profile=board"]);
     assert!(
         total.iter().all(|t| *t >= 54),
         "crill-mlp, merge-v1: {total:?} of 60"
@@ -160,7 +154,7 @@ fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
 /// against 35 (seeds 1–40 at σ 0.05: +114, +160 of 480). The test asks for half the
 /// smaller gain.
 #[test]
-fn board_learning_rates_lift_completions_under_noise() {
+fn board_learner_settings_lift_completions_under_noise() {
     let board = totals(board_world(0.05), 7..=11, &["profile=board"]);
     let field = totals(board_world(0.05), 7..=11, &["critic=field"]);
     eprintln!(

@@ -231,9 +231,8 @@ pub struct ExperimentArgs {
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
     /// profile = thesis|board (critic mode, learning rates, initial weights; board = the
     /// field critic with eta_reward 1, eta_punish 0.2, init_weight 0.5), eta_reward,
-    /// eta_punish, init_weight,
-    /// module_training, gate_rule,
-    /// range_threshold, light_deadband, light_combine, range_combine, signal_merge,
+    /// eta_punish, init_weight, module_training, gate_rule, range_threshold,
+    /// light_deadband, light_combine, range_combine, signal_merge,
     /// critic = thesis|robust|field, the robust critic's critic_light_fast,
     /// critic_light_slow, critic_light_k, critic_range_fast, critic_range_slow,
     /// critic_range_k, critic_noise_rate, critic_noise_floor, and the field critic's

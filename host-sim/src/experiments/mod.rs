@@ -603,9 +603,9 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// investigating why a result holds or not. Recorded in the report (`overrides`).
 ///
 /// Keys: `profile` (`thesis` | `board`: the critic mode, learning rates and initial
-/// weights of
-/// [`ControllerConfig::default`] or [`ControllerConfig::noisy_board`]; keys after it
-/// override it), `eta_reward`, `eta_punish`, `init_weight` (numbers), `module_training`
+/// weights of [`ControllerConfig::default`] or [`ControllerConfig::noisy_board`]; keys
+/// after it override it), `eta_reward`, `eta_punish`, `init_weight` (numbers),
+/// `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
 /// `min` | `mean` | `sum`), `signal_merge` (`selector` | `priority` | `sum`), `critic`

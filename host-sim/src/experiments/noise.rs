@@ -10,9 +10,10 @@
 //! - **Critics** are named presets of configuration overrides applied through
 //!   `--set` ([`super::ConfigOverrides`]): `thesis` (none: the thesis' critic) and
 //!   `robust` (`critic=robust`), `field` (`critic=field`) and `board` (`profile=board`:
-//!   the field critic with the learning rates of
+//!   the field critic with the learning rates and initial weights of
 //!   [`protocol::ControllerConfig::noisy_board`]), offered when this build's
-//!   configuration knows the key. Further `--set` items apply to every point after the preset.
+//!   configuration knows the key. Further `--set` items apply to every point after the
+//!   preset.
 //! - **Runs and seeds** are those of the other experiments: run `r` of variant `v` has
 //!   the same seeds at every point (common random numbers: a level differs from the
 //!   next only by its sensor models), `--shard i/n` shards each point's runs as
