@@ -128,7 +128,7 @@ fn bench_field(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % FRAMES;
             let delta = displacement(&cfg.moves, (i % 8) as u8);
-            black_box(t.step(&cfg, delta, black_box(&lights[i])))
+            black_box(t.step(&cfg, delta, black_box(&lights[i]), [false; 4]))
         })
     });
     let gains = FieldCritic {
@@ -140,7 +140,7 @@ fn bench_field(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % FRAMES;
             let delta = displacement(&gains.moves, (i % 8) as u8);
-            black_box(t.step(&gains, delta, black_box(&lights[i])))
+            black_box(t.step(&gains, delta, black_box(&lights[i]), [false; 4]))
         })
     });
     let mut config = ControllerConfig::default();

@@ -330,7 +330,10 @@ impl ControllerConfig {
     /// [`ControllerConfig::default`] (the thesis'). The field critic judges moves the
     /// thesis' critic cannot see through noise; with it these learner settings complete
     /// more runs than the thesis' 0.3 / 0.1 / ±0.1 on every world measured, every leg of
-    /// the light sequence is faster (docs/CONTROLLERS.md §3b, "The learner's settings").
+    /// the light sequence is faster (docs/CONTROLLERS.md §3b, "The learner's settings");
+    /// and `field.heading_cos` 0.71 (45°): only moves that head for the light are
+    /// rewarded, and a light behind a near obstacle sends the robot along it, away from
+    /// where it has been (§3b, "Moves that head for the light").
     pub fn noisy_board() -> Self {
         let mut c = ControllerConfig {
             eta_reward: 1.0,
@@ -339,6 +342,7 @@ impl ControllerConfig {
             ..ControllerConfig::default()
         };
         c.critic.mode = CriticMode::Field;
+        c.critic.field.heading_cos = 0.71;
         c
     }
 }
@@ -492,6 +496,14 @@ pub struct FieldCritic {
     /// more estimated states, kept across light changes, since a gain is the
     /// sensor's). 0 = the pairs are taken as calibrated; in `[0, 1]`.
     pub gain_prior: f32,
+    /// Moves that head for the light: a direction heads for it when the cosine of its
+    /// angle with the gradient estimate exceeds `heading_cos`. Only such a move is
+    /// rewarded by the light part, and while a near range beam (one of the four
+    /// filtered beams within `range_threshold`) heads for it — the light is behind an
+    /// obstacle — a move the light part calls neutral is judged by leaving the recent
+    /// place, as while the light is out of sight (`explore`). 0 = off (any move that
+    /// gains is rewarded); in `[0, 1]`.
+    pub heading_cos: f32,
 }
 
 impl Default for FieldCritic {
@@ -499,7 +511,8 @@ impl Default for FieldCritic {
     /// 100 E, 101 N, 110 SE, 111 NE), `forget` 1/50, `gradient_prior` 10⁻³, `k` 0.5,
     /// `change_k` 6, `raw_k` 2, `noise_rate` 1/64, `baseline` 12 (the ch. 6/7 robot: radius
     /// 6), `range_alpha` 0.3, `range_jump` 0.1, `explore` 1/50, `blind_k` 3,
-    /// `gain_prior` 0 (docs/CONTROLLERS.md §3b gives the measurements).
+    /// `gain_prior` 0, `heading_cos` 0 (docs/CONTROLLERS.md §3b gives the measurements;
+    /// [`ControllerConfig::noisy_board`] sets `heading_cos`).
     fn default() -> Self {
         FieldCritic {
             moves: [5, 3, 6, 4, 0, 2, 7, 1],
@@ -515,6 +528,7 @@ impl Default for FieldCritic {
             explore: 0.02,
             blind_k: 3.0,
             gain_prior: 0.0,
+            heading_cos: 0.0,
         }
     }
 }

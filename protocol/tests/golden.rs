@@ -29,14 +29,14 @@ use protocol::*;
 const GOLDEN: [(&str, &str); 10] = [
     (
         "hello",
-        "00 01 a0 f1 9a d1 05 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 00 00 00 00 \
+        "00 01 89 8d ca ae 0c ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 00 00 00 00 \
          cd cc cc 3d 00 01 01 00 9a 99 99 3e 00 01 00 00 80 3e 00 00 00 00 00 00 00 00 \
          80 3f 00 00 80 3e 00 00 80 3f 00 00 80 3f 00 00 80 3f 00 00 00 00 00 00 80 3c \
          00 00 00 00 05 03 06 04 00 02 07 01 0a d7 a3 3c 6f 12 83 3a 00 00 00 3f 00 00 \
          c0 40 00 00 00 40 00 00 80 3c 00 00 40 41 9a 99 99 3e cd cc cc 3d 0a d7 a3 3c \
-         00 00 40 40 00 00 00 00 2a",
+         00 00 40 40 00 00 00 00 00 00 00 00 2a",
     ),
-    ("hello_ack", "01 01 a0 f1 9a d1 05 01 ac 02 0a"),
+    ("hello_ack", "01 01 89 8d ca ae 0c 01 ac 02 0a"),
     (
         "sensor",
         "02 e8 07 04 01 00 00 01 04 00 00 80 3f 00 00 00 3f 00 00 80 3e 00 00 00 3e \
@@ -64,12 +64,12 @@ const GOLDEN: [(&str, &str); 10] = [
 const GOLDEN_COBS: [(&str, &str); 3] = [
     (
         "hello",
-        "01 16 01 a0 f1 9a d1 05 ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 \
+        "01 16 01 89 8d ca ae 0c ab 93 9e ab b4 24 06 9a 99 99 3e cd cc cc 3d 01 01 01 \
          05 cd cc cc 3d 03 01 01 05 9a 99 99 3e 02 01 01 03 80 3e 01 01 01 01 01 01 01 \
          03 80 3f 01 03 80 3e 01 03 80 3f 01 03 80 3f 01 03 80 3f 01 01 01 01 01 03 80 \
          3c 01 01 01 05 05 03 06 04 0c 02 07 01 0a d7 a3 3c 6f 12 83 3a 01 01 02 3f 01 \
          03 c0 40 01 01 02 40 01 03 80 3c 01 0f 40 41 9a 99 99 3e cd cc cc 3d 0a d7 a3 \
-         3c 01 03 40 40 01 01 01 06 2a f7 e8 11 77 00",
+         3c 01 03 40 40 01 01 01 01 01 01 01 06 2a ad d0 be 65 00",
     ),
     (
         "sensor",
@@ -81,7 +81,7 @@ const GOLDEN_COBS: [(&str, &str); 3] = [
 
 /// The CRC-32 of the postcard bytes of the `GOLDEN_COBS` messages (zlib's `crc32`).
 const GOLDEN_CRC: [(&str, u32); 3] = [
-    ("hello", 0x7711_e8f7),
+    ("hello", 0x65be_d0ad),
     ("sensor", 0x5345_be8c),
     ("shutdown", 0xdcd9_67bf),
 ];
@@ -103,7 +103,7 @@ fn golden_message(name: &str) -> Message {
 #[test]
 fn golden_constants_are_pinned() {
     assert_eq!(PROTOCOL_VERSION, 1);
-    assert_eq!(SCHEMA_ID, 0x5a26_b8a0, "SCHEMA text changed");
+    assert_eq!(SCHEMA_ID, 0xc5d2_8689, "SCHEMA text changed");
     assert_eq!(MAX_FRAME, 178);
     assert_eq!(MAX_COBS_FRAME, 184);
     assert_eq!(CRC_LEN, 4);

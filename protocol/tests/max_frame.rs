@@ -86,7 +86,7 @@ fn per_variant_bounds_are_as_documented() {
     // docs/PROTOCOL.md lists these; keep them in sync.
     assert_eq!(
         Message::MAX_VARIANT_SIZES,
-        [154, 18, 98, 48, 4, 178, 7, 11, 1, 12]
+        [158, 18, 98, 48, 4, 178, 7, 11, 1, 12]
     );
 }
 

@@ -218,8 +218,8 @@ pub enum CriticConfigError {
     NoiseFloor(f32),
     /// A [`FieldCritic`] value (named) is out of its range: `forget` in `(0, 1)`,
     /// `gradient_prior` and `noise_rate` in `(0, 1]`, `k`, `change_k`, `raw_k`, `blind_k` in
-    /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha` and `gain_prior` in
-    /// `[0, 1]`, `range_jump` in `(0, 1]`, `explore` in `[0, 1)`.
+    /// `[0, 100]`, `baseline` in `[0, 1000]`, `range_alpha`, `gain_prior` and `heading_cos`
+    /// in `[0, 1]`, `range_jump` in `(0, 1]`, `explore` in `[0, 1)`.
     Field(&'static str, f32),
     /// `field.moves[index]` is above [`NO_MOVE`] (index, value).
     FieldMove(usize, u8),
@@ -245,7 +245,11 @@ fn check_field(c: &FieldCritic) -> Result<(), CriticConfigError> {
     if !(c.baseline.is_finite() && (0.0..=MAX_BASELINE).contains(&c.baseline)) {
         return Err(CriticConfigError::Field("baseline", c.baseline));
     }
-    for (name, v) in [("range_alpha", c.range_alpha), ("gain_prior", c.gain_prior)] {
+    for (name, v) in [
+        ("range_alpha", c.range_alpha),
+        ("gain_prior", c.gain_prior),
+        ("heading_cos", c.heading_cos),
+    ] {
         if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
             return Err(CriticConfigError::Field(name, v));
         }
@@ -303,7 +307,7 @@ impl fmt::Display for CriticConfigError {
                 let range = match *name {
                     "forget" => "(0, 1)",
                     "gradient_prior" | "noise_rate" => "(0, 1]",
-                    "range_alpha" | "gain_prior" => "[0, 1]",
+                    "range_alpha" | "gain_prior" | "heading_cos" => "[0, 1]",
                     "explore" => "[0, 1)",
                     "range_jump" => "(0, 1]",
                     "baseline" => "[0, 1000]",
@@ -589,6 +593,7 @@ impl Critic {
                 explore: 0.0,
                 blind_k: 0.0,
                 gain_prior: 0.0,
+                heading_cos: 0.0,
             },
         },
         range_params: TrackParams {
@@ -645,7 +650,7 @@ impl Critic {
             }
             if self.cfg.mode == CriticMode::Field {
                 self.field = FieldState::ZERO;
-                self.field.light.step(&self.cfg.field, None, now.light());
+                self.field.light.step(&self.cfg.field, None, now.light(), [false; 4]);
             }
             next.samples = 0;
             None
@@ -675,8 +680,9 @@ impl Critic {
                         );
                     // The light reading is the mean of the sensors (the field at the robot's
                     // centre; a maximum would jump between sensors whose gains differ).
+                    let near = self.field.range.near(threshold);
                     let light_signal =
-                        Signal::from_sign(self.field.light.step(f, delta, now.light()));
+                        Signal::from_sign(self.field.light.step(f, delta, now.light(), near));
                     (range_signal, light_signal)
                 }
             };

@@ -33,6 +33,17 @@
 //!    taught to cover ground instead of drifting on with what the last light taught
 //!    it. Near a light (saturated sensors) the gradient is unobservable too, but the
 //!    light is close: those moves stay neutral.
+//! 7. moves that head for the light (`heading_cos` > 0): a direction `u` heads for
+//!    it when it lies in the cone of cosine `heading_cos` around the gradient,
+//!    `g·u > 0` and `(g·u)² > heading_cos²·|g|²·|u|²`. Step 5 rewards only a move that
+//!    heads for the light (one that merely gains a little is neutral), and step 6's
+//!    judgement applies too while the light is behind an obstacle: while a near range
+//!    beam — one of the four filtered beams within the range zone
+//!    ([`RangeTrack::near`]) — heads for it. A light shining through a wall makes a
+//!    local maximum of the reading at the wall, where the moves that head for the light
+//!    are blocked and the moves along the wall gain little or nothing; judged by
+//!    leaving the recent place, the robot is taught to go along the obstacle, away from
+//!    where it has been, until it can go round.
 //!
 //! All comparisons are squared (no square root on the board). The state is finite for
 //! finite readings: if anything ever became non-finite the estimate restarts.
@@ -139,7 +150,16 @@ impl FieldTrack {
     /// readings `sensors` (north, east, south, west when `baseline` > 0; any number
     /// otherwise: only their mean is used). Returns the verdict on the move as a sign
     /// (see the module docs): +1 reward, −1 punish, 0 neutral.
-    pub fn step(&mut self, cfg: &FieldCritic, delta: Option<(f32, f32)>, sensors: &[f32]) -> i32 {
+    ///
+    /// `near`: which of the north, east, south and west range beams are within the
+    /// range zone (step 7; [`RangeTrack::near`], all `false` without them).
+    pub fn step(
+        &mut self,
+        cfg: &FieldCritic,
+        delta: Option<(f32, f32)>,
+        sensors: &[f32],
+        near: [bool; 4],
+    ) -> i32 {
         let Some(z) = mean(sensors) else {
             return 0;
         };
@@ -182,10 +202,11 @@ impl FieldTrack {
             return i32::from(raw > 0.0) - i32::from(raw < 0.0);
         }
         // `away` is 0 with exploration off (`leave_home` keeps no state then).
-        match self.verdict(cfg.k, dx, dy) {
+        match self.verdict(cfg.k, cfg.heading_cos, dx, dy) {
             0 if away != 0
                 && sensors.iter().all(|&x| x < SATURATED)
-                && self.gradient_unknown(cfg.blind_k) =>
+                && (self.gradient_unknown(cfg.blind_k)
+                    || self.behind_obstacle(cfg.heading_cos, near)) =>
             {
                 away
             }
@@ -220,17 +241,30 @@ impl FieldTrack {
         det > 0.0 && m < blind_k * blind_k * det
     }
 
+    /// Step 7: whether one of the `near` beams heads for the light (0: never).
+    fn behind_obstacle(&self, heading_cos: f32, near: [bool; 4]) -> bool {
+        let [_, ge, gn, _, _] = self.theta;
+        heading_cos > 0.0
+            && near
+                .iter()
+                .zip(BEAMS.iter())
+                .any(|(&n, &u)| n && heads((ge, gn), u, heading_cos))
+    }
+
     /// Step 5's model verdict on a move `(dx, dy)`: the predicted change against its
-    /// deviation.
-    fn verdict(&self, k: f32, dx: f32, dy: f32) -> i32 {
+    /// deviation; with `heading_cos` > 0 a move is rewarded only if it heads for the
+    /// light (step 7).
+    fn verdict(&self, k: f32, heading_cos: f32, dx: f32, dy: f32) -> i32 {
         let [_, ge, gn, _, _] = self.theta;
         let [_, [_, pee, pen, _, _], [_, _, pnn, _, _], _, _] = self.p;
         let d = ge * dx + gn * dy;
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
-        if d * d > k * k * v {
-            i32::from(d > 0.0) - i32::from(d < 0.0)
-        } else {
+        if d * d <= k * k * v {
             0
+        } else if d < 0.0 {
+            -1
+        } else {
+            i32::from(heading_cos <= 0.0 || heads((ge, gn), (dx, dy), heading_cos))
         }
     }
 
@@ -320,6 +354,14 @@ impl FieldTrack {
     }
 }
 
+/// Whether the direction `u` heads for the light along the gradient `g`: within the
+/// cone of cosine `c` around it, `g·u > 0` and `(g·u)² > c²·|g|²·|u|²` (no square
+/// root).
+fn heads(g: (f32, f32), u: (f32, f32), c: f32) -> bool {
+    let d = g.0 * u.0 + g.1 * u.1;
+    d > 0.0 && d * d > c * c * (g.0 * g.0 + g.1 * g.1) * (u.0 * u.0 + u.1 * u.1)
+}
+
 /// The states the filter runs: the field's three (`a`, `g`), and the pairs' gain
 /// mismatches only with `gain_prior` > 0. Without it their rows of `P` stay 0 and
 /// leaving them out changes no result, only the work (a third of a tick's filter).
@@ -357,6 +399,10 @@ pub const WARM_UP: u16 = 8;
 /// The smallest reading variance used (a noise-free reading would otherwise make the
 /// filter trust a single tick absolutely).
 pub const MIN_VARIANCE: f32 = 1e-10;
+
+/// No range beam within the zone (the tests of the light part alone).
+#[cfg(test)]
+const OPEN: [bool; 4] = [false; 4];
 
 #[cfg(test)]
 #[allow(clippy::cast_precision_loss)]
@@ -430,6 +476,7 @@ mod tests {
             &cfg,
             None,
             &reading(x, y, light.0, light.1, sigma, &mut rng),
+            OPEN,
         );
         for i in 0..ticks {
             // A wandering robot: runs of 20 ticks in one of the 8 codes.
@@ -441,7 +488,7 @@ mod tests {
             y += dy;
             let after = ((x - light.0).powi(2) + (y - light.1).powi(2)).sqrt();
             let z = reading(x, y, light.0, light.1, sigma, &mut rng);
-            match t.step(&cfg, delta, &z) {
+            match t.step(&cfg, delta, &z, OPEN) {
                 1 if after < before => ok += 1,
                 -1 if after > before => ok += 1,
                 0 => {}
@@ -479,7 +526,7 @@ mod tests {
             "learned mismatches ({be}, {bn}), true (0.2, 0.2)"
         );
         // A new light restarts the field, not the sensors' gains.
-        assert_eq!(t.step(&gained, None, &[0.001; 4]), 0);
+        assert_eq!(t.step(&gained, None, &[0.001; 4], OPEN), 0);
         assert_eq!(t.theta, [0.001, 0.0, 0.0, be, bn], "restarted, gains kept");
         // With calibrated sensors the mismatch states stay near 0 and cost little.
         let ((ok2, bad2), t) = score_with(&gained, 0.002, [1.0; 4], (0.0, 0.0), light, 1500);
@@ -518,9 +565,9 @@ mod tests {
         let mut rng = Rng::new(3);
         for _ in 0..50 {
             let z = 0.5 + 0.001 * rng.uniform_f32(-1.0, 1.0);
-            t.step(&cfg, displacement(&cfg.moves, 4), &[z]);
+            t.step(&cfg, displacement(&cfg.moves, 4), &[z], OPEN);
         }
-        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), &[0.01]), 0);
+        assert_eq!(t.step(&cfg, displacement(&cfg.moves, 4), &[0.01], OPEN), 0);
         assert_eq!(
             t.theta[..3],
             [0.01, 0.0, 0.0],
@@ -533,7 +580,7 @@ mod tests {
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
         for z in [0.0, 1.0, 0.0, 1.0, f32::MAX, 0.0, 1.0] {
-            assert_eq!(t.step(&cfg, None, &[z.min(1.0); 4]), 0);
+            assert_eq!(t.step(&cfg, None, &[z.min(1.0); 4], OPEN), 0);
         }
         for i in 0..10_000u32 {
             let z = if i % 2 == 0 { 0.0 } else { 1.0 };
@@ -542,6 +589,7 @@ mod tests {
                 &cfg,
                 displacement(&cfg.moves, u8::try_from(i % 8).unwrap()),
                 &sensors,
+                OPEN,
             );
             assert!(
                 t.theta
@@ -560,7 +608,7 @@ mod tests {
         let mut t = FieldTrack::ZERO;
         let mut rng = Rng::new(5);
         for _ in 0..100 {
-            t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
+            t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng), OPEN);
         }
         let [_, ge, gn, _, _] = t.theta;
         assert!(ge > 0.0 && ge > 4.0 * gn.abs(), "gradient ({ge}, {gn})");
@@ -571,7 +619,7 @@ mod tests {
         };
         let mut u = FieldTrack::ZERO;
         for _ in 0..100 {
-            u.step(&flat, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng));
+            u.step(&flat, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng), OPEN);
         }
         assert_eq!(u.theta[1..3], [0.0, 0.0]);
     }
@@ -620,6 +668,16 @@ impl RangeTrack {
         beams: [0.0; 4],
         started: false,
     };
+
+    /// Which of the filtered north, east, south and west beams are within the range
+    /// zone (below `threshold`); all `false` before a first reading (and so whenever
+    /// this policy does not apply).
+    pub fn near(&self, threshold: f32) -> [bool; 4] {
+        if !self.started {
+            return [false; 4];
+        }
+        self.beams.map(|b| b < threshold)
+    }
 
     /// One tick: the move `delta` (`None`: no translation) and the range readings.
     /// Returns the verdict sign, or `None` when this policy does not apply
@@ -730,7 +788,7 @@ mod range_tests {
         let (mut plus, mut minus) = (0, 0);
         for _ in 0..n {
             let z = [0; 4].map(|_| (level + 0.02 * rng.uniform_f32(-1.7, 1.7)).clamp(0.0, 1.0));
-            match t.step(cfg, displacement(&cfg.moves, code), &z) {
+            match t.step(cfg, displacement(&cfg.moves, code), &z, OPEN) {
                 1 => plus += 1,
                 -1 => minus += 1,
                 _ => {}
@@ -744,7 +802,7 @@ mod range_tests {
         // No light in sight: readings are noise. Code 4 moves east, code 3 west.
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
-        t.step(&cfg, None, &[0.0; 4]);
+        t.step(&cfg, None, &[0.0; 4], OPEN);
         let (plus, minus) = blind_run(&mut t, &cfg, 4, 200, 0.01);
         assert!(plus > 150 && minus < 20, "going on east: +{plus} −{minus}");
         // Turning back: the first moves return towards where the robot has been.
@@ -756,11 +814,72 @@ mod range_tests {
             ..cfg
         };
         let mut u = FieldTrack::ZERO;
-        u.step(&off, None, &[0.0; 4]);
+        u.step(&off, None, &[0.0; 4], OPEN);
         blind_run(&mut u, &off, 4, 200, 0.01);
         let (plus, minus) = blind_run(&mut u, &off, 3, 20, 0.01);
         assert!(minus < 10, "explore off, turning back: +{plus} −{minus}");
         assert_eq!(u.home, [0.0; 2]);
+    }
+
+    /// A robot at a wall with the light east, behind it: the reading 0.25, the
+    /// gradient 0.013 per unit east and 0 north, well known (variances 10⁻⁷), noise
+    /// scale 0.01. `read(dz)`: the four sensors (north, east, south, west) after a
+    /// move that changed the mean by `dz`, consistent with that estimate (the pairs
+    /// differ by `baseline · g`): a verdict from the model alone, no raw change
+    /// above `raw_k` and no field change.
+    fn at_the_wall() -> FieldTrack {
+        let mut p = [[0.0; STATES]; STATES];
+        p[0][0] = 1e-6;
+        p[1][1] = 1e-7;
+        p[2][2] = 1e-7;
+        FieldTrack {
+            theta: [0.25, 0.013, 0.0, 0.0, 0.0],
+            p,
+            noise: 0.01,
+            prev: 0.25,
+            samples: 300,
+            started: true,
+            home: [0.0; 2],
+        }
+    }
+
+    fn read(dz: f32) -> [f32; 4] {
+        let (z, half) = (0.25 + dz, 6.0 * 0.013);
+        [z, z + half, z, z - half]
+    }
+
+    #[test]
+    fn a_light_behind_a_near_wall_judges_moves_along_it_by_the_recent_place() {
+        let board = FieldCritic {
+            heading_cos: 0.71,
+            ..FieldCritic::default()
+        };
+        let off = FieldCritic::default(); // heading_cos 0
+        let east_wall = [false, true, false, false];
+        let north = displacement(&board.moves, 0b101);
+        let north_east = displacement(&board.moves, 0b111);
+        let east = displacement(&board.moves, 0b100);
+        let d = core::f32::consts::FRAC_1_SQRT_2 * 0.013;
+        let step = |cfg: &FieldCritic, m, dz, near| at_the_wall().step(cfg, m, &read(dz), near);
+        // Along the wall (north, across the gradient): neutral with no beam near; with
+        // the east beam near — the light behind the wall — judged by leaving the recent
+        // place (a first move leaves it).
+        assert_eq!(step(&board, north, 0.0, OPEN), 0);
+        assert_eq!(step(&board, north, 0.0, east_wall), 1, "away from the recent place");
+        // A near wall the gradient does not head for (north) changes nothing; nor does
+        // the east wall with the rule off.
+        assert_eq!(step(&board, north, 0.0, [true, false, false, false]), 0);
+        assert_eq!(step(&off, north, 0.0, east_wall), 0);
+        // North-east gains (cosine 0.707 with the gradient) but does not head for the
+        // light at 0.71: neutral (with the wall near: exploration); rewarded with the
+        // rule off. East heads for it: rewarded by both.
+        assert_eq!(step(&board, north_east, d, OPEN), 0);
+        assert_eq!(step(&off, north_east, d, OPEN), 1);
+        assert_eq!(step(&board, east, 0.013, OPEN), 1);
+        assert_eq!(step(&off, east, 0.013, OPEN), 1);
+        // A move away from the light is punished whatever the wall.
+        let west = displacement(&board.moves, 0b011);
+        assert_eq!(step(&board, west, -0.013, east_wall), -1);
     }
 
     #[test]
@@ -769,10 +888,10 @@ mod range_tests {
         // is here; exploration must not push the robot away.
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
-        t.step(&cfg, None, &[1.0; 4]);
+        t.step(&cfg, None, &[1.0; 4], OPEN);
         for i in 0..200 {
             assert_eq!(
-                t.step(&cfg, displacement(&cfg.moves, 4), &[1.0; 4]),
+                t.step(&cfg, displacement(&cfg.moves, 4), &[1.0; 4], OPEN),
                 0,
                 "tick {i}"
             );
@@ -783,7 +902,7 @@ mod range_tests {
     fn the_recent_place_stays_within_one_over_explore() {
         let cfg = FieldCritic::default();
         let mut t = FieldTrack::ZERO;
-        t.step(&cfg, None, &[0.0; 4]);
+        t.step(&cfg, None, &[0.0; 4], OPEN);
         blind_run(&mut t, &cfg, 4, 100_000, 0.0);
         let [hx, hy] = t.home;
         let d = (hx * hx + hy * hy).sqrt();

@@ -121,7 +121,8 @@ impl ConfigError {
     /// 9 light_slow, 10 light_k, 11 range_fast, 12 range_slow, 13 range_k,
     /// 14 noise_rate, 15 noise_floor; critic field: 16 moves, 17 forget,
     /// 18 gradient_prior, 19 k, 20 change_k, 21 raw_k, 22 noise_rate, 23 baseline,
-    /// 24 range_alpha, 25 range_jump, 26 explore, 27 blind_k, 28 gain_prior.
+    /// 24 range_alpha, 25 range_jump, 26 explore, 27 blind_k, 28 gain_prior,
+    /// 29 heading_cos.
     pub fn fault(&self) -> (FaultCode, u32) {
         let detail = match self {
             ConfigError::Critic(CriticConfigError::RangeThreshold(_)) => 1,
@@ -154,6 +155,7 @@ impl ConfigError {
                 "range_jump" => 25,
                 "explore" => 26,
                 "gain_prior" => 28,
+                "heading_cos" => 29,
                 _ => 27,
             },
             ConfigError::EtaReward(_) => 3,

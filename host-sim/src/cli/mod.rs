@@ -229,8 +229,9 @@ pub struct ExperimentArgs {
           value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::limits::MAX_CHECKPOINT_EVERY)))]
     pub checkpoint_every: Option<u32>,
     /// Change every selected variant's configuration: KEY=VALUE (repeatable; keys:
-    /// profile = thesis|board (critic mode, learning rates, initial weights; board = the
-    /// field critic with eta_reward 1, eta_punish 0.2, init_weight 0.5), eta_reward,
+    /// profile = thesis|board (critic mode, learning rates, initial weights, heading_cos;
+    /// board = the field critic with eta_reward 1, eta_punish 0.2, init_weight 0.5,
+    /// critic_field_heading_cos 0.71), eta_reward,
     /// eta_punish, init_weight, module_training, gate_rule, range_threshold,
     /// light_deadband, light_combine, range_combine, signal_merge,
     /// critic = thesis|robust|field, the robust critic's critic_light_fast,
@@ -239,7 +240,7 @@ pub struct ExperimentArgs {
     /// critic_field_forget, critic_field_prior, critic_field_k, critic_field_change_k,
     /// critic_field_raw_k, critic_field_noise_rate, critic_field_range_alpha,
     /// critic_field_range_jump, critic_field_explore, critic_field_blind_k,
-    /// critic_field_gain_prior; docs/CONTROLLERS.md §3).
+    /// critic_field_gain_prior, critic_field_heading_cos; docs/CONTROLLERS.md §3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// No progress bar.

@@ -602,9 +602,9 @@ pub fn write_dir(exp: &Experiment, r: &Report, dir: &Path) -> Result<(), Experim
 /// Changes to every selected variant's configuration (`--set KEY=VALUE`), for
 /// investigating why a result holds or not. Recorded in the report (`overrides`).
 ///
-/// Keys: `profile` (`thesis` | `board`: the critic mode, learning rates and initial
-/// weights of [`ControllerConfig::default`] or [`ControllerConfig::noisy_board`]; keys
-/// after it override it), `eta_reward`, `eta_punish`, `init_weight` (numbers),
+/// Keys: `profile` (`thesis` | `board`: the critic mode, learning rates, initial
+/// weights and `heading_cos` of [`ControllerConfig::default`] or
+/// [`ControllerConfig::noisy_board`]; keys after it override it), `eta_reward`, `eta_punish`, `init_weight` (numbers),
 /// `module_training`
 /// (`prose` | `figure13`), `gate_rule` (`posterior` | `share`), `range_threshold`,
 /// `light_deadband` (numbers in `[0, 1]`), `light_combine`, `range_combine` (`max` |
@@ -677,6 +677,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
             cfg.eta_reward = p.eta_reward;
             cfg.eta_punish = p.eta_punish;
             cfg.init_weight = p.init_weight;
+            cfg.critic.field.heading_cos = p.critic.field.heading_cos;
         }
         "eta_reward" => cfg.eta_reward = num()?,
         "eta_punish" => cfg.eta_punish = num()?,
@@ -710,6 +711,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
         "critic_field_explore" => cfg.critic.field.explore = num()?,
         "critic_field_blind_k" => cfg.critic.field.blind_k = num()?,
         "critic_field_gain_prior" => cfg.critic.field.gain_prior = num()?,
+        "critic_field_heading_cos" => cfg.critic.field.heading_cos = num()?,
         _ => {
             return Err(format!(
                 "--set {k}: unknown key (keys: profile, eta_reward, eta_punish, init_weight, \
@@ -720,7 +722,7 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
                  critic_field_prior, critic_field_k, critic_field_change_k, critic_field_raw_k, \
                  critic_field_noise_rate, critic_field_range_alpha, \
                  critic_field_range_jump, critic_field_explore, critic_field_blind_k, \
-                 critic_field_gain_prior)"
+                 critic_field_gain_prior, critic_field_heading_cos)"
             ));
         }
     }

@@ -78,6 +78,7 @@ pub fn golden_config() -> ControllerConfig {
                 explore: 0.02,
                 blind_k: 3.0,
                 gain_prior: 0.0,
+                heading_cos: 0.0,
             },
         },
     }
@@ -183,6 +184,7 @@ pub fn largest_messages() -> Vec<Message> {
                 explore: f32::MAX,
                 blind_k: f32::MAX,
                 gain_prior: f32::MAX,
+                heading_cos: f32::MAX,
             },
         },
         ..ControllerConfig::default()
@@ -301,7 +303,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
             (f.clone(), f.clone(), f.clone()),
-            (f.clone(), f.clone(), f.clone()),
+            (f.clone(), f.clone(), f.clone(), f.clone()),
         ),
     )
         .prop_map(
@@ -314,7 +316,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                 mode,
                 (lf, ls, lk, rf),
                 (rs, rk, nr, nf),
-                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj), (ex, bk, gpr)),
+                (moves, (fo, gp, k), (ck, rawk, fnr), (bl, ra, rj), (ex, bk, gpr, wc)),
             )| CriticConfig {
                 light_combine: lc,
                 range_combine: rc,
@@ -346,6 +348,7 @@ pub fn arb_config(f: BoxedStrategy<f32>) -> BoxedStrategy<ControllerConfig> {
                     explore: ex,
                     blind_k: bk,
                     gain_prior: gpr,
+                    heading_cos: wc,
                 },
             },
         );
