@@ -8,13 +8,12 @@
 //! sight lifts merge-v1's completions; with quiet but miscalibrated sensors the
 //! pair-gain states lift both variants; the noisy board's learner settings
 //! (`--set profile=board`: the field critic with η_r 1, η_p 0.2, weights ±0.5) lift
-//! both variants under noise; with them the σ 0.02 seeds 2–6 target (≥ 54/60 each) and the σ 0.05
-//! target (≥ 9/12 each) are met; a run with the field critic restored from checkpoints
-//! equals the unfaulted run bit for bit; a robot whose motor codes are not compass moves
-//! is refused with the world named. The σ 0.02 seed 1 target (≥ 11/12) is NOT met
-//! (figures in docs/CONTROLLERS.md §3b): that test is `#[ignore]`d with the measured
-//! figures in the reason rather than weakened;
-//! `cargo test -p host-sim --test issue_14_field_critic -- --ignored` runs it.
+//! both variants under noise; rewarding only moves that head for the light and
+//! exploring along an obstacle the light is behind (`heading_cos`, set by the profile)
+//! lifts both again; with `profile=board` the σ 0.02 seed 1 target (≥ 11/12 each), the
+//! seeds 2–6 target (≥ 54/60 each) and the σ 0.05 target (≥ 9/12 each) are met; a run
+//! with the field critic restored from checkpoints equals the unfaulted run bit for bit;
+//! a robot whose motor codes are not compass moves is refused with the world named.
 
 // Test code may panic and cast freely (protocol/README.md "Panic contract").
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -118,8 +117,9 @@ fn field_critic_completes_runs_where_the_thesis_critic_completes_none() {
     assert!(f.iter().all(|s| *s >= 8), "field critic: {f:?} of 12 each");
 }
 
+/// Measured: 12/12 (crill-mlp), 12/12 (merge-v1); before `heading_cos` 10/12, 10/12
+/// (seeds 1–40: 477/480, 478/480 against 446, 444).
 #[test]
-#[ignore = "target not met: 10/12 (crill-mlp), 10/12 (merge-v1) with profile=board at σ 0.02, seed 1; seeds 1–40: 446/480, 444/480 (docs/CONTROLLERS.md §3b)"]
 fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
     let r = run_board(board_world(0.02), 1);
     for v in &r.variants {
@@ -127,8 +127,8 @@ fn board_profile_completes_11_of_12_at_sigma_002_seed_1() {
     }
 }
 
-/// Measured: 57/60 (crill-mlp), 56/60 (merge-v1); the field critic with the thesis'
-/// learner settings 52/60, 47/60.
+/// Measured: 60/60 (crill-mlp), 58/60 (merge-v1); before `heading_cos` 57/60, 56/60; the
+/// field critic with the thesis' learner settings 52/60, 47/60.
 #[test]
 fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     let total = totals(board_world(0.02), 2..=6, &["profile=board"]);
@@ -138,8 +138,8 @@ fn board_profile_completes_54_of_60_at_sigma_002_seeds_2_to_6() {
     );
 }
 
-/// Measured: 12/12 (crill-mlp), 11/12 (merge-v1); the field critic with the thesis'
-/// learner settings 10/12, 9/12.
+/// Measured: 12/12 (crill-mlp), 12/12 (merge-v1); before `heading_cos` 12/12, 11/12; the
+/// field critic with the thesis' learner settings 10/12, 9/12.
 #[test]
 fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
     let r = run_board(board_world(0.05), 1);
@@ -148,19 +148,53 @@ fn board_profile_completes_9_of_12_at_sigma_005_seed_1() {
     }
 }
 
-/// The noisy board's learner settings (`profile=board`, docs/CONTROLLERS.md §3b "The
-/// learner's settings") against the thesis' with the same field critic. Measured at
+/// The noisy board's learner settings (`profile=board` without its `heading_cos`,
+/// docs/CONTROLLERS.md §3b "The learner's settings") against the thesis' with the same
+/// field critic. Measured at
 /// σ 0.05, seeds 7–11 (60 runs per variant): crill-mlp 58 against 44, merge-v1 54
 /// against 35 (seeds 1–40 at σ 0.05: +114, +160 of 480). The test asks for half the
 /// smaller gain.
 #[test]
 fn board_learner_settings_lift_completions_under_noise() {
-    let board = totals(board_world(0.05), 7..=11, &["profile=board"]);
+    let sets = ["profile=board", "critic_field_heading_cos=0"];
+    let board = totals(board_world(0.05), 7..=11, &sets);
     let field = totals(board_world(0.05), 7..=11, &["critic=field"]);
     eprintln!(
-        "σ 0.05, seeds 7–11, crill-mlp / merge-v1: profile=board {board:?}, critic=field {field:?} of 60"
+        "σ 0.05, seeds 7–11, crill-mlp / merge-v1: board learner {board:?}, critic=field {field:?} of 60"
     );
-    assert_lifts(("profile=board", board), ("critic=field", field), 7, 60);
+    assert_lifts(
+        ("the board's learner", board),
+        ("critic=field", field),
+        7,
+        60,
+    );
+}
+
+/// Moves that head for the light (`heading_cos`, docs/CONTROLLERS.md §3b): what lets
+/// the robot leave the local maxima a light behind a wall makes. `profile=board` against
+/// the same with `heading_cos` 0, σ 0.02 and σ 0.05, seeds 7–16 (240 runs per variant).
+/// Measured: crill-mlp 239 against 228, merge-v1 238 against 217 (seeds 1–40 at σ 0.02:
+/// +31, +34 of 480). The test asks for about half the smaller gain.
+#[test]
+fn heading_for_the_light_lifts_completions_under_noise() {
+    let sum = |sets: &[&str]| {
+        let (a, b) = (
+            totals(board_world(0.02), 7..=16, sets),
+            totals(board_world(0.05), 7..=16, sets),
+        );
+        [a[0] + b[0], a[1] + b[1]]
+    };
+    let with = sum(&["profile=board"]);
+    let without = sum(&["profile=board", "critic_field_heading_cos=0"]);
+    eprintln!(
+        "σ 0.02 + σ 0.05, seeds 7–16, crill-mlp / merge-v1: heading_cos 0.71 {with:?}, 0 {without:?} of 240"
+    );
+    assert_lifts(
+        ("heading_cos 0.71", with),
+        ("heading_cos 0", without),
+        6,
+        240,
+    );
 }
 
 /// Exploration while the light is out of sight (docs/CONTROLLERS.md §3b) is what lifts
@@ -273,12 +307,15 @@ fn field_keys_are_validated_with_their_range() {
     assert!(e.contains("blind_k") && e.contains("[0, 100]"), "{e}");
     let e = ConfigOverrides::parse(&["critic_field_gain_prior=1.5".into()]).unwrap_err();
     assert!(e.contains("gain_prior") && e.contains("[0, 1]"), "{e}");
+    let e = ConfigOverrides::parse(&["critic_field_heading_cos=-0.1".into()]).unwrap_err();
+    assert!(e.contains("heading_cos") && e.contains("[0, 1]"), "{e}");
     ConfigOverrides::parse(&[
         "critic_field_explore=0".into(),
         "critic_field_blind_k=0".into(),
         "critic_field_gain_prior=0".into(),
+        "critic_field_heading_cos=0".into(),
     ])
-    .expect("0 turns exploration and the gain states off");
+    .expect("0 turns exploration, the gain states and the heading cone off");
 }
 
 #[test]
@@ -290,8 +327,13 @@ fn the_board_profile_sets_the_field_critic_and_its_rates_and_later_keys_override
     assert_eq!(cfg, ControllerConfig::noisy_board());
     assert_eq!(cfg.critic.mode, CriticMode::Field);
     assert_eq!(
-        (cfg.eta_reward, cfg.eta_punish, cfg.init_weight),
-        (1.0, 0.2, 0.5)
+        (
+            cfg.eta_reward,
+            cfg.eta_punish,
+            cfg.init_weight,
+            cfg.critic.field.heading_cos
+        ),
+        (1.0, 0.2, 0.5, 0.71)
     );
     // Only the critic mode and the learner's settings: a variant's own settings stay.
     let mut cfg = ControllerConfig {
@@ -318,9 +360,10 @@ fn the_board_profile_sets_the_field_critic_and_its_rates_and_later_keys_override
             cfg.critic.mode,
             cfg.eta_reward,
             cfg.eta_punish,
-            cfg.init_weight
+            cfg.init_weight,
+            cfg.critic.field.heading_cos
         ),
-        (CriticMode::Thesis, 0.3, 0.1, 0.1)
+        (CriticMode::Thesis, 0.3, 0.1, 0.1, 0.0)
     );
     let e = ConfigOverrides::parse(&["profile=lab".into()]).unwrap_err();
     assert!(

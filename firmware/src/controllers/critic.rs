@@ -650,7 +650,9 @@ impl Critic {
             }
             if self.cfg.mode == CriticMode::Field {
                 self.field = FieldState::ZERO;
-                self.field.light.step(&self.cfg.field, None, now.light(), [false; 4]);
+                self.field
+                    .light
+                    .step(&self.cfg.field, None, now.light(), [false; 4]);
             }
             next.samples = 0;
             None

@@ -261,10 +261,10 @@ impl FieldTrack {
         let v = dx * dx * pee + 2.0 * dx * dy * pen + dy * dy * pnn;
         if d * d <= k * k * v {
             0
-        } else if d < 0.0 {
-            -1
-        } else {
+        } else if d > 0.0 {
             i32::from(heading_cos <= 0.0 || heads((ge, gn), (dx, dy), heading_cos))
+        } else {
+            -i32::from(d < 0.0)
         }
     }
 
@@ -608,7 +608,12 @@ mod tests {
         let mut t = FieldTrack::ZERO;
         let mut rng = Rng::new(5);
         for _ in 0..100 {
-            t.step(&cfg, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng), OPEN);
+            t.step(
+                &cfg,
+                None,
+                &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng),
+                OPEN,
+            );
         }
         let [_, ge, gn, _, _] = t.theta;
         assert!(ge > 0.0 && ge > 4.0 * gn.abs(), "gradient ({ge}, {gn})");
@@ -619,7 +624,12 @@ mod tests {
         };
         let mut u = FieldTrack::ZERO;
         for _ in 0..100 {
-            u.step(&flat, None, &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng), OPEN);
+            u.step(
+                &flat,
+                None,
+                &reading(0.0, 0.0, 50.0, 0.0, 0.02, &mut rng),
+                OPEN,
+            );
         }
         assert_eq!(u.theta[1..3], [0.0, 0.0]);
     }
@@ -865,7 +875,11 @@ mod range_tests {
         // the east beam near — the light behind the wall — judged by leaving the recent
         // place (a first move leaves it).
         assert_eq!(step(&board, north, 0.0, OPEN), 0);
-        assert_eq!(step(&board, north, 0.0, east_wall), 1, "away from the recent place");
+        assert_eq!(
+            step(&board, north, 0.0, east_wall),
+            1,
+            "away from the recent place"
+        );
         // A near wall the gradient does not head for (north) changes nothing; nor does
         // the east wall with the rule off.
         assert_eq!(step(&board, north, 0.0, [true, false, false, false]), 0);
