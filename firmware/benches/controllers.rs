@@ -113,8 +113,9 @@ fn bench_handle_frame(c: &mut Criterion) {
 }
 
 /// The field critic's light estimate alone (`FieldTrack::step`, one tick; by default and
-/// with the pairs' gain states, `gain_prior` > 0) and a whole crill-mlp tick with
-/// `critic=field`, on the same drifting readings: what `field` mode adds to a tick.
+/// with the pairs' gain states, `gain_prior` > 0, and with `heading_cos`) and a whole
+/// crill-mlp tick with `critic=field` and with `profile=board`'s configuration, on the
+/// same drifting readings: what `field` mode adds to a tick.
 fn bench_field(c: &mut Criterion) {
     let mut g = c.benchmark_group("field");
     let cfg = FieldCritic::default();
@@ -143,21 +144,38 @@ fn bench_field(c: &mut Criterion) {
             black_box(t.step(&gains, delta, black_box(&lights[i]), [false; 4]))
         })
     });
-    let mut config = ControllerConfig::default();
-    config.critic.mode = CriticMode::Field;
-    let kind = AnyController::FOOTPRINT[0].kind;
-    let mut ctrl = AnyController::new(kind, &config, 1).unwrap();
-    let shape = ctrl.sensor_shape();
-    let inputs: Vec<Inputs> = readings(shape, 2)
-        .iter()
-        .map(|(b, r, l, x)| Inputs::new(shape, b, r, l, x).unwrap().0)
-        .collect();
-    g.bench_function(format!("step/{}", kind.name()), |b| {
+    // `heading_cos` (profile=board's 0.71) with a near beam every other tick: the cone on
+    // the verdict and the near-beam test.
+    let heading = FieldCritic {
+        heading_cos: 0.71,
+        ..cfg
+    };
+    let mut t = FieldTrack::ZERO;
+    g.bench_function("track_step_heading", |b| {
         b.iter(|| {
             i = (i + 1) % FRAMES;
-            black_box(ctrl.step(black_box(&inputs[i])))
+            let delta = displacement(&heading.moves, (i % 8) as u8);
+            let near = [false, i.is_multiple_of(2), false, i % 4 == 1];
+            black_box(t.step(&heading, delta, black_box(&lights[i]), near))
         })
     });
+    let mut field = ControllerConfig::default();
+    field.critic.mode = CriticMode::Field;
+    for (name, config) in [("", field), ("/board", ControllerConfig::noisy_board())] {
+        let kind = AnyController::FOOTPRINT[0].kind;
+        let mut ctrl = AnyController::new(kind, &config, 1).unwrap();
+        let shape = ctrl.sensor_shape();
+        let inputs: Vec<Inputs> = readings(shape, 2)
+            .iter()
+            .map(|(b, r, l, x)| Inputs::new(shape, b, r, l, x).unwrap().0)
+            .collect();
+        g.bench_function(format!("step/{}{name}", kind.name()), |b| {
+            b.iter(|| {
+                i = (i + 1) % FRAMES;
+                black_box(ctrl.step(black_box(&inputs[i])))
+            })
+        });
+    }
     g.finish();
 }
 
