@@ -21,7 +21,7 @@ pub use handshake::HandshakeError;
 pub use message::{
     Combine, ControllerConfig, ControllerKind, CriticConfig, CriticMode, Fault, FaultCode,
     FieldCritic, GateRule, Hello, HelloAck, Message, ModuleTraining, MotorCommand, NO_MOVE,
-    RobustCritic, SensorFrame, SignalMerge, StateChunk, Telemetry, UnknownName,
+    Profile, RobustCritic, SensorFrame, SignalMerge, StateChunk, Telemetry, UnknownName,
 };
 pub use schema::{SCHEMA, SCHEMA_ID, fnv1a32};
 pub use size::{MaxSize, varint_max_len};

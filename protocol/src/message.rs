@@ -324,6 +324,32 @@ impl Default for ControllerConfig {
     }
 }
 
+/// A named set of the settings that depend on the board's sensors (host `--set
+/// profile=…`): the critic mode, both learning rates, the initial weights and
+/// `critic.field.heading_cos`. [`ControllerConfig::set_profile`] is the one place that
+/// says what each profile sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Profile {
+    /// The thesis' settings: those of [`ControllerConfig::default`].
+    Thesis,
+    /// A board with noisy or miscalibrated sensors ([`ControllerConfig::noisy_board`]).
+    Board,
+}
+
+impl Profile {
+    /// Every profile's name, in the order of [`Profile::from_name`]'s variants.
+    pub const NAMES: [&'static str; 2] = ["thesis", "board"];
+
+    /// The profile with this name (exact match).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "thesis" => Some(Profile::Thesis),
+            "board" => Some(Profile::Board),
+            _ => None,
+        }
+    }
+}
+
 impl ControllerConfig {
     /// For a board whose sensors are noisy or miscalibrated: [`CriticMode::Field`]
     /// with η_r 1, η_p 0.2 and initial weights ±0.5, everything else as in
@@ -335,15 +361,33 @@ impl ControllerConfig {
     /// rewarded, and a light behind a near obstacle sends the robot along it, away from
     /// where it has been (§3b, "Moves that head for the light").
     pub fn noisy_board() -> Self {
-        let mut c = ControllerConfig {
-            eta_reward: 1.0,
-            eta_punish: 0.2,
-            init_weight: 0.5,
-            ..ControllerConfig::default()
-        };
-        c.critic.mode = CriticMode::Field;
-        c.critic.field.heading_cos = 0.71;
+        let mut c = ControllerConfig::default();
+        c.set_profile(Profile::Board);
         c
+    }
+
+    /// Sets what profile `p` sets (see [`Profile`]) and nothing else: a variant's own
+    /// settings (its gate rule, module training, …) stay.
+    pub fn set_profile(&mut self, p: Profile) {
+        let (mode, eta_reward, eta_punish, init_weight, heading_cos) = match p {
+            Profile::Thesis => {
+                let d = ControllerConfig::default();
+                let field = d.critic.field.heading_cos;
+                (
+                    d.critic.mode,
+                    d.eta_reward,
+                    d.eta_punish,
+                    d.init_weight,
+                    field,
+                )
+            }
+            Profile::Board => (CriticMode::Field, 1.0, 0.2, 0.5, 0.71),
+        };
+        self.critic.mode = mode;
+        self.eta_reward = eta_reward;
+        self.eta_punish = eta_punish;
+        self.init_weight = init_weight;
+        self.critic.field.heading_cos = heading_cos;
     }
 }
 

@@ -667,18 +667,12 @@ fn apply_one(cfg: &mut ControllerConfig, k: &str, v: &str) -> Result<(), String>
             .map_err(|_| format!("--set {k}={v}: expected one of {}", names.join(", ")))
     }
     match k {
-        "profile" => {
-            let p = match v {
-                "thesis" => ControllerConfig::default(),
-                "board" => ControllerConfig::noisy_board(),
-                _ => return Err(format!("--set {k}={v}: expected one of thesis, board")),
-            };
-            cfg.critic.mode = p.critic.mode;
-            cfg.eta_reward = p.eta_reward;
-            cfg.eta_punish = p.eta_punish;
-            cfg.init_weight = p.init_weight;
-            cfg.critic.field.heading_cos = p.critic.field.heading_cos;
-        }
+        "profile" => cfg.set_profile(protocol::Profile::from_name(v).ok_or_else(|| {
+            format!(
+                "--set {k}={v}: expected one of {}",
+                protocol::Profile::NAMES.join(", ")
+            )
+        })?),
         "eta_reward" => cfg.eta_reward = num()?,
         "eta_punish" => cfg.eta_punish = num()?,
         "init_weight" => cfg.init_weight = num()?,
